@@ -1,5 +1,5 @@
 """pkm-dyn: dynamics of lower-mobility parallel manipulators by screw theory and virtual work
-(the paper in shared/paper), cross-checked against a Pinocchio closed-loop model."""
+(*Dynamic Modelling of Lower Mobility Parallel Manipulators*, see ``docs/method.md``), cross-checked against a Pinocchio closed-loop model."""
 from .description import Description, load_description
 from .errors import DescriptionError, KinematicsError, PkmDynError, SingularityError, TrajectoryError, WorkspaceError
 

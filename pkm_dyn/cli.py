@@ -40,7 +40,7 @@ def _assemble(args: argparse.Namespace) -> int:
 
 
 def _validate(args: argparse.Namespace) -> int:
-    from validation.harness import run_cli_validation
+    from pkm_dyn.harness.harness import run_cli_validation
 
     return run_cli_validation(args)
 

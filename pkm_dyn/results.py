@@ -2,7 +2,7 @@
 
 Only a container (no kinematics or dynamics): ``F_a`` are actuator forces [N or N m] positive
 along each actuated joint's positive direction; ``F_c`` are constraint intensities, the
-generalized forces dual to the virtual joint rates (method.md, Dynamics) [N or N m].
+generalized forces dual to the virtual joint rates (docs/method.md, Dynamics) [N or N m].
 """
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 r"""Task trajectories: task coordinates x(t) with analytic velocity and acceleration.
 
 The paper's Eq. (11) moves the reference point A on a circle, ``x = -r sin psi + x0``,
-``y = r cos psi + y0``, ``z = z0``, with a motion rule psi(t) from a reference we lack; method.md
+``y = r cos psi + y0``, ``z = z0``, with a motion rule psi(t) from a reference we lack; docs/method.md
 fixes it as the rest-to-rest cycloidal full turn
 
     psi(t) = 2 pi (t/T - sin(2 pi t/T) / (2 pi)),  0 <= t <= T.

@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 
 from pkm_dyn.description import load_description
-from validation.harness import EXACT_THRESHOLD_REL, run_validation
+from pkm_dyn.harness.harness import EXACT_THRESHOLD_REL, run_validation
 
 REPO = Path(__file__).resolve().parent.parent
 SPECS = sorted(REPO.glob("urdf/*/*.yaml"))

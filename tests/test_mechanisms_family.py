@@ -1,4 +1,4 @@
-"""The mechanism family of issue 6 (Tricept-like, 3-RPS, Gough-Stewart, Exechon-like): each
+"""The mechanism family (Tricept-like, 3-RPS, Gough-Stewart, Exechon-like): each
 description loads, its home configuration closes to round-off in Pinocchio, its trajectory stays
 inside the workspace and away from singularities, its inertial data read back by an independent
 URDF parser equal the generator's, and the committed files are the generator's current output.
@@ -119,7 +119,7 @@ class PinKinematics:
         return v, JA[:3] @ v
 
 
-# ---- screws of each limb (method.md conventions: twist (v; w) at A, K axes) -------------------
+# ---- screws of each limb (docs/method.md conventions: twist (v; w) at A, K axes) -------------------
 def limb_screws(desc: Description, values: dict[str, float]) -> dict[str, list[tuple[str, np.ndarray]]]:
     """Per limb, its six (joint name, unit twist at A in K): tree joints, cut S revolutes (K's x,
     y, z through the S centre), virtual joints."""
@@ -294,7 +294,7 @@ def test_trajectory_well_conditioned(name: str) -> None:
 
 @pytest.mark.parametrize("name", NAMES)
 def test_virtual_joints_make_A_identity(name: str) -> None:
-    """Each unit wrench has unit reciprocal product with its own joint's unit twist (method.md)."""
+    """Each unit wrench has unit reciprocal product with its own joint's unit twist (docs/method.md)."""
     s = study(name)
     np.testing.assert_allclose(s.a_diag, 1.0, rtol=0, atol=1e-9)
 

@@ -1,4 +1,4 @@
-"""Issue 6, item 5: describe reports the mobility two ways; validate refuses a description whose
+"""Describe reports the mobility two ways; validate refuses a description whose
 actuators do not match it."""
 from __future__ import annotations
 

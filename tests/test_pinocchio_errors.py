@@ -130,7 +130,7 @@ def test_a_residual_floor_failing_at_a_well_conditioned_pose_is_not_a_singularit
 
 
 def test_rate_floors_are_the_issues_for_unit_scale_motion_and_scale_beyond() -> None:
-    """Floors: |J v| < 1e-10, |J a + gamma| < 1e-8 (issue 3) up to unit-scale motion; beyond it
+    """Floors: |J v| < 1e-10, |J a + gamma| < 1e-8 (pinocchio_model.kinematics) up to unit-scale motion; beyond it
     they grow with max |v| and max(|a|, |v|^2)."""
     nv = 12
     assert kinematics.rate_floors(np.zeros(nv), np.zeros(nv)) == (1e-10, 1e-8)

@@ -1,6 +1,6 @@
 """Physics the Pinocchio closed-loop solver must obey, each checked by an independent route:
 closed-form kinematics, finite differences, energy, forward dynamics, statics with the
-generalized Jacobian of method.md, and the mirror symmetry of the TriMule."""
+generalized Jacobian of docs/method.md, and the mirror symmetry of the TriMule."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -78,7 +78,7 @@ def test_closure_frames_stay_closed_along_the_trajectory(stem: str, trajectory_r
             worst_gap = max(worst_gap, float(np.linalg.norm(M1.translation - M2.translation)))
             if closure.type == "weld":
                 worst_angle = max(worst_angle, float(np.linalg.norm(pin.log3(M1.rotation.T @ M2.rotation))))
-    assert worst_gap < 1e-12  # the issue's closure position floor [m]
+    assert worst_gap < 1e-12  # the closure position floor of pinocchio_model.kinematics [m]
     assert worst_angle < 1e-12  # same floor on weld rotations [rad]
     R = result.residuals
     assert R.closure_position.max() < 1e-12
@@ -156,7 +156,7 @@ def test_a_very_fast_trajectory_solves_and_keeps_the_power_balance(duration_s: f
     power = np.einsum("kj,kj->k", result.F_a, result.v[:, clm.actuated_v]).reshape(-1, 3)[:, 1]
     peak = np.abs(power).max()
     assert np.isfinite(peak) and peak > 100.0 * ratio  # [W]
-    np.testing.assert_allclose(power, dE_dt, rtol=0, atol=1e-6 * peak)  # the issue's power balance bound
+    np.testing.assert_allclose(power, dE_dt, rtol=0, atol=1e-6 * peak)  # power balance to 1e-6 of peak: round-off of E finite differences
 
 
 def _legacy_constraints(clm):
@@ -183,7 +183,7 @@ def test_forward_replay_reproduces_the_prescribed_accelerations(stem: str, stenc
     data = model.createData()
     models, datas = _legacy_constraints(clm)
     pin.initConstraintDynamics(model, data, models, datas)
-    # mu = 1e-8 with enough iterations: exact for redundant closures too (pinocchio-4-notes.md);
+    # mu = 1e-8 with enough iterations: exact for redundant closures too (docs/method.md, "Pinocchio closed-loop API");
     # accuracy 1e-13 on the constraint residual
     settings = pin.ProximalSettings(1e-13, 1e-8, 200)
     scale = np.abs(result.a).max()
@@ -263,7 +263,7 @@ def test_mirror_symmetry_of_actuator_forces(trajectory_results) -> None:
     np.testing.assert_allclose(F[::-1, 0], F[:, 0], rtol=0, atol=1e-10 * scale)
 
 
-# ---- statics with the generalized Jacobian (method.md) ---------------------------------------
+# ---- statics with the generalized Jacobian (docs/method.md) ---------------------------------------
 def _massless_limbs_copy(tmp_path: Path, stem: str) -> Path:
     """A copy of a TriMule variant whose links are all massless except the platform."""
     import xml.etree.ElementTree as ET
@@ -283,7 +283,7 @@ def _massless_limbs_copy(tmp_path: Path, stem: str) -> Path:
 
 
 def _generalized_jacobian(A: np.ndarray) -> np.ndarray:
-    """W of method.md at platform position A, from the closed-form geometry: columns are the
+    """W of docs/method.md at platform position A, from the closed-form geometry: columns are the
     unit actuation wrenches (force along u_i through A_i) and limb 4's unit constraint wrenches
     (rows 4-6 of J_4^-1, J_4 = [R1, R2, P4, Mc, Fs2, Fn] at A in K)."""
     pose = trimule.inverse_kinematics(A)

@@ -1,4 +1,4 @@
-"""Screw algebra in the conventions of method.md, on seeded random screws and frames."""
+"""Screw algebra in the conventions of docs/method.md, on seeded random screws and frames."""
 from __future__ import annotations
 
 import numpy as np

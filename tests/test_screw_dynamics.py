@@ -31,7 +31,7 @@ def full():
 
 def _closed_form_W(A_point: np.ndarray) -> np.ndarray:
     """W of the TriMule at platform position ``A_point`` [m] from its closed-form geometry
-    (method.md), in K' (moments about A): unit forces along each active limb's u_i through its
+    (docs/method.md), in K' (moments about A): unit forces along each active limb's u_i through its
     S centre A_i, then limb 4's constraint wrenches, the unit couple along
     c = (x × s2)/|x × s2| and the unit forces along s2 and n = s2 × s through O."""
     pose = trimule.inverse_kinematics(A_point)
@@ -52,7 +52,7 @@ def _closed_form_W(A_point: np.ndarray) -> np.ndarray:
 
 
 def test_statics_with_massless_limbs(paper) -> None:
-    """Limb masses removed, zero velocity: the solver's W is the closed-form W of method.md
+    """Limb masses removed, zero velocity: the solver's W is the closed-form W of docs/method.md
     (each column up to the sign fixed by w_k . $_k > 0), and W F balances the platform's weight
     (wrench at A in K') with that independent W; A = I for the TriMule."""
     platform_body = paper.body_of(paper.platform_link)
@@ -180,7 +180,7 @@ def test_each_simplification_acts_on_its_own(full) -> None:
 
 def test_armature_term_is_armature_times_actuator_acceleration(full) -> None:
     """The armature adds armature * qddot_a to F_a, qddot_a from a five-point second difference
-    of the closed-form actuated joint positions (method.md inverse kinematics), not from the
+    of the closed-form actuated joint positions (docs/method.md inverse kinematics), not from the
     solver's own accelerations."""
     trajectory = description_trajectory(full)
     times = np.linspace(0.1, 0.9, 9) * trajectory.duration_s

@@ -80,7 +80,7 @@ def test_W_transpose_twist_is_A_qdot(variant, motions) -> None:
 
 
 def test_A_is_identity_for_the_trimule(variant, motions) -> None:
-    """method.md: the TriMule's virtual joints make A = I. Each column of W is row k of J_i^-1
+    """docs/method.md: the TriMule's virtual joints make A = I. Each column of W is row k of J_i^-1
     scaled to a unit wrench with its sign kept, so A_kk = w_k . $_k = 1 / |row k| > 0: the sign
     convention guarantees +1, not just |A_kk| = 1."""
     _, _, model = variant
@@ -151,7 +151,7 @@ def test_twists_against_central_differences_of_poses(variant, motions) -> None:
 
 
 def test_accelerators_against_central_differences_of_twists(variant, motions) -> None:
-    """In a body frame the accelerator is the time derivative of the body twist (method.md);
+    """In a body frame the accelerator is the time derivative of the body twist (docs/method.md);
     the platform's at A is the derivative of its twist about the fixed origin, moved to A."""
     for samples, result in motions:
         t = result.body_twists_L.reshape(-1, 3, *result.body_twists_L.shape[1:])

@@ -1,5 +1,5 @@
 """Position analysis of the screw solver: agreement with the closed-form TriMule inverse
-kinematics (method.md), and clear errors for an unreachable pose or a singular J_i."""
+kinematics (docs/method.md), and clear errors for an unreachable pose or a singular J_i."""
 from __future__ import annotations
 
 from pathlib import Path

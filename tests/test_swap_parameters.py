@@ -1,4 +1,4 @@
-"""Issue 6, item 4: edit the TriMule in a temporary copy (scale one body's mass, move one pivot);
+"""Edit the TriMule in a temporary copy (scale one body's mass, move one pivot);
 both solvers follow the change, and their residual stays at round-off."""
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pytest
 from pkm_dyn.cli import main
 from pkm_dyn.description import load_description
 from pkm_dyn.errors import DescriptionError
-from validation.harness import EXACT_THRESHOLD_REL, run_validation
+from pkm_dyn.harness.harness import EXACT_THRESHOLD_REL, run_validation
 
 from .conftest import TRIMULE_SPEC, edit
 

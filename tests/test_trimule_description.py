@@ -92,7 +92,7 @@ def test_home_geometry_equals_table_1_and_method_md() -> None:
     R = trimule.rot_x(description.home["R1"]) @ trimule.rot_y(description.home["R2"])
     np.testing.assert_allclose(X["platform"][:3, :3], R, atol=1e-15)
     np.testing.assert_allclose(X["platform"][:3, :3] @ [0, 0, 1], A / np.linalg.norm(A), atol=1e-15)
-    # body frames of method.md: rotary frame z along s2 = R y; sleeve y along s2, z along s
+    # body frames of docs/method.md: rotary frame z along s2 = R y; sleeve y along s2, z along s
     s2 = R @ [0, 1, 0]
     np.testing.assert_allclose(X["rotary_frame"][:3, 2], s2, atol=1e-15)
     np.testing.assert_allclose(X["rotary_frame"][:3, 0], [1, 0, 0], atol=1e-15)

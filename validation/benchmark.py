@@ -1,6 +1,6 @@
 """Benchmark: wall time per sample of each solver and of the whole ``validate`` run.
 
-Run ``python -m validation.benchmark`` (or ``python validation/benchmark.py``) from the repository
+Run ``python validation/benchmark.py`` from the repository
 root. Prints figures; asserts nothing (speed is measured here, not in timed tests).
 """
 from __future__ import annotations
@@ -19,8 +19,8 @@ if __package__ in (None, ""):  # run as a script: make the repository importable
 from pkm_dyn import pinocchio_model, screw  # noqa: E402
 from pkm_dyn.description import load_description  # noqa: E402
 from pkm_dyn.trajectory import description_samples  # noqa: E402
-from validation.harness import default_spec, run_validation  # noqa: E402
-from validation.report import write_report  # noqa: E402
+from pkm_dyn.harness.harness import default_spec, run_validation  # noqa: E402
+from pkm_dyn.harness.report import write_report  # noqa: E402
 
 
 def _best_of(repeat: int, function) -> float:

@@ -288,7 +288,7 @@ def load_description(spec: str | Path, *, check_home: bool = True) -> Descriptio
             owner = owners_given.get(link_name) or owners_given.get(body)
             if owner is None:
                 raise DescriptionError(
-                    sc, f"massive link {link_name!r} lies on limbs {carriers}; name its owner under body_owners (method.md: each body belongs to one limb)"
+                    sc, f"massive link {link_name!r} lies on limbs {carriers}; name its owner under body_owners (docs/method.md: each body belongs to one limb)"
                 )
             if owner not in carriers:
                 raise DescriptionError(sc, f"body_owners: {link_name!r} is not on limb {owner!r}'s chain (it is on {carriers})")

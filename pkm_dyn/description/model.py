@@ -1,7 +1,7 @@
 """Frozen records of a mechanism description: the URDF spanning tree plus the sidecar.
 
 Both solvers read these records and nothing else of the input files. Conventions
-(``shared/design/method.md``): SI units; a link's frame is the URDF link frame; a joint's axis is
+(``docs/method.md``): SI units; a link's frame is the URDF link frame; a joint's axis is
 expressed in its child link's frame; homogeneous transforms are 4x4 ``numpy`` arrays named
 ``T_<to>_<from>`` or ``placement`` (pose of a child frame in its parent frame).
 """
@@ -107,7 +107,7 @@ class Closure:
 
 @dataclass(frozen=True)
 class VirtualJoint:
-    """A massless, locked 1-DOF joint appended distally to a limb (method.md, Eqs. 1-2).
+    """A massless, locked 1-DOF joint appended distally to a limb (docs/method.md, Eqs. 1-2).
 
     Attributes:
         link: link whose frame carries the axis and point (the axis moves with that link).
@@ -133,7 +133,7 @@ class VirtualJoint:
 
 @dataclass(frozen=True)
 class Limb:
-    """One limb: a serial chain from the base to the platform (method.md, Kinematics).
+    """One limb: a serial chain from the base to the platform (docs/method.md, Kinematics).
 
     Attributes:
         tree_joints: the moving URDF joints on the tree path from the base to ``tip_link``,

@@ -2,7 +2,7 @@ r"""The TriMule R(2RPS-RP)-UPS parallel mechanism as data: Table 1, Table 2, the
 method.md, its closed-form inverse kinematics, and the generator of ``urdf/trimule/*``.
 
 Nothing here is used by either solver: the solvers read the generated URDF + sidecar. The closed
-form is a reference for tests (method.md, "The TriMule R(2RPS-RP)-UPS example").
+form is a reference for tests (docs/method.md, "The TriMule R(2RPS-RP)-UPS example").
 
 Frame K: origin O where the base revolute axis (x) meets the passive limb's revolute axis; z
 from the base toward the platform (gravity +z: the robot hangs from its base).
@@ -22,13 +22,13 @@ import numpy as np
 
 from ..description.transforms import matrix_to_rpy
 
-# ---- Table 1 (m) and method.md layout ----------------------------------------------------------
+# ---- Table 1 (m) and docs/method.md layout ----------------------------------------------------------
 AA_I_M = 0.135  # |A A_i|, i = 1, 2, 3
 BB_1_M = 0.555  # |B B_1|
 BB_23_M = 0.32  # |B B_2| = |B B_3|
 B_POINTS_M = {1: np.array([0.0, -BB_1_M, 0.0]), 2: np.array([BB_23_M, 0.0, 0.0]), 3: np.array([-BB_23_M, 0.0, 0.0])}
 A_OFFSETS_M = {1: np.array([0.0, -AA_I_M, 0.0]), 2: np.array([AA_I_M, 0.0, 0.0]), 3: np.array([-AA_I_M, 0.0, 0.0])}
-#: method.md assumption: the rod's centre of mass lies on the limb axis 0.40 m from the S centre.
+#: docs/method.md assumption: the rod's centre of mass lies on the limb axis 0.40 m from the S centre.
 ROD_COM_TO_S_M = 0.40
 GRAVITY_M_S2 = (0.0, 0.0, 9.81)
 
@@ -95,7 +95,7 @@ R_CYL_IN_ROTARY = np.array([[0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [1.0, 0.0, 0.0]]
 
 @dataclass(frozen=True)
 class TriMulePose:
-    """Closed-form inverse kinematics of one platform position (method.md)."""
+    """Closed-form inverse kinematics of one platform position (docs/method.md)."""
 
     A_m: np.ndarray  # reference point A in K [m]
     alpha_rad: float  # R1 angle
@@ -291,7 +291,7 @@ def build_sidecar(variant: str = "paper") -> str:
         f"urdf: {stem}.urdf",
         "base_link: base",
         "platform: {link: platform, reference_frame: A}",
-        f"gravity_m_s2: [{', '.join(repr(g) for g in GRAVITY_M_S2)}]  # method.md: z points down, the robot hangs from its base",
+        f"gravity_m_s2: [{', '.join(repr(g) for g in GRAVITY_M_S2)}]  # docs/method.md: z points down, the robot hangs from its base",
         "actuated_joints: [L1_P, L2_P, L3_P]",
     ]
     if full:
@@ -310,7 +310,7 @@ def build_sidecar(variant: str = "paper") -> str:
         "  - {name: limb2, closure: S2}",
         "  - {name: limb3, closure: S3}",
         "  - name: limb4",
-        "    virtual_joints:  # method.md: R about c = (x * s2)/|x * s2| through O, P along s2, P along n = s2 * s",
+        "    virtual_joints:  # docs/method.md: R about c = (x * s2)/|x * s2| through O, P along s2, P along n = s2 * s",
         "      - {name: Mc, type: revolute, link: rotary_frame, axis: [0.0, -1.0, 0.0], point_m: [0.0, 0.0, 0.0]}",
         "      - {name: Fs2, type: prismatic, link: rotary_frame, axis: [0.0, 0.0, 1.0]}",
         "      - {name: Fn, type: prismatic, link: sleeve, axis: [1.0, 0.0, 0.0]}",
@@ -324,7 +324,7 @@ def build_sidecar(variant: str = "paper") -> str:
         "  - {name: x_A, frame: A, axis: [1.0, 0.0, 0.0]}",
         "  - {name: y_A, frame: A, axis: [0.0, 1.0, 0.0]}",
         "  - {name: z_A, frame: A, axis: [0.0, 0.0, 1.0]}",
-        "trajectory:  # Eq. (11): x = -r sin(psi) + x0, y = r cos(psi) + y0, z = z0; psi cycloidal (method.md)",
+        "trajectory:  # Eq. (11): x = -r sin(psi) + x0, y = r cos(psi) + y0, z = z0; psi cycloidal (docs/method.md)",
         "  type: circle",
         f"  center: [{', '.join(repr(c) for c in CIRCLE_CENTER_M)}]",
         f"  radius_m: {CIRCLE_RADIUS_M!r}",
@@ -335,9 +335,9 @@ def build_sidecar(variant: str = "paper") -> str:
     for name, value in home_joints(variant).items():
         lines.append(f"  {name}: {value!r}")
     notes = [
-        "rod centre of mass on the limb axis 0.40 m from the S centre toward the base (method.md assumption)",
-        "gravity (0, 0, +9.81) m/s^2 in K, z pointing down (method.md assumption)",
-        "motion rule psi(t) = 2 pi (t/T - sin(2 pi t/T)/(2 pi)), T = 2 s unless --duration says otherwise (method.md assumption)",
+        "rod centre of mass on the limb axis 0.40 m from the S centre toward the base (docs/method.md assumption)",
+        "gravity (0, 0, +9.81) m/s^2 in K, z pointing down (docs/method.md assumption)",
+        "motion rule psi(t) = 2 pi (t/T - sin(2 pi t/T)/(2 pi)), T = 2 s unless --duration says otherwise (docs/method.md assumption)",
     ]
     if variant == "paper":
         notes.append("limbs 2 and 3 start with their own massless revolute coaxial with R1; the rotary frame's inertia sits on limb 4 (paper model)")

@@ -1,4 +1,4 @@
-"""The Pinocchio closed-loop model: the reference side of the cross-check (issue 3).
+"""the Pinocchio closed-loop model: the reference side of the cross-check.
 
 The only modules of pkm-dyn that import ``pinocchio``. A description (URDF + sidecar) becomes a
 ``pin.Model`` with ``PointAnchorConstraintModel`` / ``FrameAnchorConstraintModel`` loop closures

@@ -125,7 +125,7 @@ def rate_floors(v: np.ndarray, a: np.ndarray) -> tuple[float, float]:
     1 m). Running the same path 1000 times faster multiplies v by 1e3 and a by 1e6 and so the
     round-off: absolute floors then fail on round-off alone at a well-conditioned pose (the
     TriMule circle in 1 ms gives ``|J a + gamma|`` = 1.2e-8 at ``|a|`` = 2.5e7, i.e. 5e-16 of its
-    scale). The ``max(1, ...)`` keeps the issue's absolute floors for motion up to unit scale,
+    scale). The ``max(1, ...)`` keeps the absolute floors for motion up to unit scale,
     where they are met with five decades or more to spare; above it the floors stay five to six
     decades above the round-off of ``eps * kappa ~ 1e-15`` relative.
     """

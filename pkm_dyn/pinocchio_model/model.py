@@ -7,7 +7,7 @@ reflected rotor / lead-screw inertia (``model.armature``) come from the descript
 Pinocchio's defaults. Everything is looked up by name: Pinocchio's joint order is a depth-first
 walk that need not match the description's ``joint_order``.
 
-Conventions (``shared/design/method.md``, ``pinocchio-4-notes.md``):
+Conventions (``docs/method.md``):
 
 * ``constraint_position_error`` of closure c is frame2's origin relative to frame1's, in frame1
   axes [m] (point), or ``log6(c1Mc2)`` [m, rad] (weld);

@@ -1,4 +1,4 @@
-"""The screw-theory / virtual-work solver of the paper (Eqs. 1-10, ``shared/design/method.md``).
+"""The screw-theory / virtual-work solver of the paper (Eqs. 1-10, ``docs/method.md``).
 
 Pure numpy; no module of this package imports ``pinocchio`` or :mod:`pkm_dyn.pinocchio_model`
 (a test enforces it). Submodules: :mod:`.algebra` (screw algebra), :mod:`.chains` (the

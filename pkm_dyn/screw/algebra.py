@@ -1,4 +1,4 @@
-r"""Screw algebra in the conventions of ``shared/design/method.md`` (pure numpy).
+r"""Screw algebra in the conventions of ``docs/method.md`` (pure numpy).
 
 * A twist is ``$ = (v; w)``: ``v`` the velocity of the material point coinciding with the
   reference point, ``w`` the angular velocity. A wrench is ``(f; m)``: force, then moment about
@@ -79,7 +79,7 @@ def reciprocal_product(wrench: np.ndarray, twist: np.ndarray) -> np.ndarray:
 
 
 def adjoint(rotation: np.ndarray, offset: np.ndarray) -> np.ndarray:
-    """``Ad = [[R, [r x] R], [0, R]]`` (method.md): maps twists in frame b to frame a when
+    """``Ad = [[R, [r x] R], [0, R]]`` (docs/method.md): maps twists in frame b to frame a when
     ``R = R_ab`` and ``r`` is the origin of b in a [m]; (..., 3, 3), (..., 3) -> (..., 6, 6)."""
     R = np.asarray(rotation, dtype=float)
     r = np.asarray(offset, dtype=float)

@@ -1,6 +1,6 @@
 r"""A :class:`~pkm_dyn.description.Description` compiled into the arrays the screw solver needs.
 
-What is compiled (method.md, "Kinematics"):
+What is compiled (docs/method.md, "Kinematics"):
 
 * the URDF spanning tree as index arrays for batched forward kinematics (:mod:`.position`);
 * each limb's chain of six joints, base first: its ``tree_joints`` (the moving URDF joints on its
@@ -38,7 +38,7 @@ def _frozen(array: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class ChainJoint:
-    """One of a limb's six joints (method.md: ``J_i = [$1 ... $6]``).
+    """One of a limb's six joints (docs/method.md: ``J_i = [$1 ... $6]``).
 
     Attributes:
         name: URDF joint name (tree), ``<closure>_S<x|y|z>`` (cut), or the virtual joint's name.
@@ -70,7 +70,7 @@ class LimbChain:
     #: number of real joints (tree + cut): they are ``joints[:real_count]``, the virtual joints
     #: ``joints[real_count:]``
     real_count: int
-    #: does the chain hold an actuated joint (method.md: an *active* limb)
+    #: does the chain hold an actuated joint (docs/method.md: an *active* limb)
     active: bool
     #: does the limb reach the platform through the tree (no closure)
     reaches_platform: bool

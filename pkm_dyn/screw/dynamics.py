@@ -1,4 +1,4 @@
-r"""Dynamics of the screw method (paper Eqs. 6-10, method.md "Dynamics").
+r"""Dynamics of the screw method (paper Eqs. 6-10, docs/method.md "Dynamics").
 
 For every massive body, in its body frame ``K^L`` (the URDF link frame):
 

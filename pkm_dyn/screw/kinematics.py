@@ -1,4 +1,4 @@
-r"""Limb kinematics of the screw method (paper Eqs. 1-5, made precise in method.md).
+r"""Limb kinematics of the screw method (paper Eqs. 1-5, made precise in docs/method.md).
 
 All screws are expressed in K' (axes of the base frame K, reference point A = origin of
 ``Description.reference_frame``): twists ``(v; w)`` [m/s, rad/s] per unit joint rate, wrenches
@@ -115,7 +115,7 @@ def chain_twists(model: ScrewModel, link_R: np.ndarray, link_p: np.ndarray, refe
 
 
 def hessian(jacobian: np.ndarray) -> np.ndarray:
-    """``H_i`` (N, 6, n, n): ``H[:, :, k, l] = ad($k) $l`` for k < l, zero otherwise (method.md)."""
+    """``H_i`` (N, 6, n, n): ``H[:, :, k, l] = ad($k) $l`` for k < l, zero otherwise (docs/method.md)."""
     twists = np.swapaxes(jacobian, -1, -2)  # (N, n, 6)
     n = twists.shape[-2]
     brackets = lie_bracket(twists[..., :, None, :], twists[..., None, :, :])  # (N, k, l, 6)

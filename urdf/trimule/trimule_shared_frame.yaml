@@ -3,7 +3,7 @@ name: TriMule R(2RPS-RP)-UPS (shared frame)
 urdf: trimule_shared_frame.urdf
 base_link: base
 platform: {link: platform, reference_frame: A}
-gravity_m_s2: [0.0, 0.0, 9.81]  # method.md: z points down, the robot hangs from its base
+gravity_m_s2: [0.0, 0.0, 9.81]  # docs/method.md: z points down, the robot hangs from its base
 actuated_joints: [L1_P, L2_P, L3_P]
 closures:
   - {name: S1, type: point, frame1: L1_S_rod, frame2: platform_S1}
@@ -14,7 +14,7 @@ limbs:
   - {name: limb2, closure: S2}
   - {name: limb3, closure: S3}
   - name: limb4
-    virtual_joints:  # method.md: R about c = (x * s2)/|x * s2| through O, P along s2, P along n = s2 * s
+    virtual_joints:  # docs/method.md: R about c = (x * s2)/|x * s2| through O, P along s2, P along n = s2 * s
       - {name: Mc, type: revolute, link: rotary_frame, axis: [0.0, -1.0, 0.0], point_m: [0.0, 0.0, 0.0]}
       - {name: Fs2, type: prismatic, link: rotary_frame, axis: [0.0, 0.0, 1.0]}
       - {name: Fn, type: prismatic, link: sleeve, axis: [1.0, 0.0, 0.0]}
@@ -23,7 +23,7 @@ task_coordinates:  # the position of A in K [m]
   - {name: x_A, frame: A, axis: [1.0, 0.0, 0.0]}
   - {name: y_A, frame: A, axis: [0.0, 1.0, 0.0]}
   - {name: z_A, frame: A, axis: [0.0, 0.0, 1.0]}
-trajectory:  # Eq. (11): x = -r sin(psi) + x0, y = r cos(psi) + y0, z = z0; psi cycloidal (method.md)
+trajectory:  # Eq. (11): x = -r sin(psi) + x0, y = r cos(psi) + y0, z = z0; psi cycloidal (docs/method.md)
   type: circle
   center: [0.0, -0.145, 0.75]
   radius_m: 0.45
@@ -41,7 +41,7 @@ home:  # A at the start of the circle, (0, 0.305, 0.75) m; closed-form inverse k
   L2_R: -0.22463873222685418
   L3_R: 0.22463873222685418
 notes:
-  - "rod centre of mass on the limb axis 0.40 m from the S centre toward the base (method.md assumption)"
-  - "gravity (0, 0, +9.81) m/s^2 in K, z pointing down (method.md assumption)"
-  - "motion rule psi(t) = 2 pi (t/T - sin(2 pi t/T)/(2 pi)), T = 2 s unless --duration says otherwise (method.md assumption)"
+  - "rod centre of mass on the limb axis 0.40 m from the S centre toward the base (docs/method.md assumption)"
+  - "gravity (0, 0, +9.81) m/s^2 in K, z pointing down (docs/method.md assumption)"
+  - "motion rule psi(t) = 2 pi (t/T - sin(2 pi t/T)/(2 pi)), T = 2 s unless --duration says otherwise (docs/method.md assumption)"
   - "limbs 2 and 3 hang from the rotary frame, so each RPS point closure has one statically indeterminate row (its force along s2); F_a is unchanged, F_c components Mc and Fs2 are indeterminate"

@@ -1,6 +1,6 @@
 """Run both solvers on the same trajectory samples and compare them (the paper's Fig. 3 check).
 
-Two levels (method.md, "What the paper's comparison means here"):
+Two levels (docs/method.md, "What the paper's comparison means here"):
 
 - ``exact``: both solvers read the same description; every channel must agree to round-off.
 - ``paper``: the screw solver under the paper's simplifications (massless S joints, no
@@ -49,7 +49,7 @@ EXACT_THRESHOLD_REL = 1e-8
 #: which neglected term takes how much of it.
 PAPER_THRESHOLD_REL = 5e-2
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parent.parent.parent
 DEFAULT_SPECS = {"exact": Path("urdf/trimule/trimule.yaml"), "paper": Path("urdf/trimule/trimule_full.yaml")}
 THRESHOLDS = {"exact": EXACT_THRESHOLD_REL, "paper": PAPER_THRESHOLD_REL}
 
