@@ -15,6 +15,7 @@ import numpy as np
 import yaml
 
 from ..errors import DescriptionError, PkmDynError
+from .loads import ExternalLoads, parse_payload, parse_process_wrench, parse_transmissions
 from .model import Closure, Description, Joint, Limb, Link, TaskCoordinate, VirtualJoint
 from .transforms import rotation_log
 from .tree import depth_first_joints, link_placements, path_joints
@@ -27,7 +28,7 @@ HOME_CLOSURE_TOL = 1e-6
 SIDECAR_KEYS = {
     "name", "urdf", "base_link", "platform", "gravity_m_s2", "actuated_joints", "armature",
     "closures", "limbs", "body_owners", "s_joint_bodies", "task_coordinates", "trajectory",
-    "home", "notes",
+    "home", "notes", "payload", "process_wrench", "transmission",
 }
 REQUIRED_KEYS = ("platform", "actuated_joints", "closures", "limbs", "task_coordinates", "home")
 CLOSURE_TYPES = ("point", "weld")
@@ -356,6 +357,20 @@ def load_description(spec: str | Path, *, check_home: bool = True) -> Descriptio
         if not isinstance(note, str):
             raise DescriptionError(sc, f"notes[{index}] is a {type(note).__name__}, not text (quote a note that contains ': ')")
     notes = tuple(notes_raw)
+
+    # --- external loads and transmissions (pkm_dyn.description.loads) ----------------------
+    def on_platform(name: Any, what: str) -> None:
+        need_link(name, what)
+        if body_of(name) != platform_body:
+            raise DescriptionError(sc, f"{what}: frame {name!r} is not rigidly attached to the platform {platform_link!r}")
+
+    loads = ExternalLoads(
+        payload=parse_payload(sc, data["payload"], on_platform) if data.get("payload") is not None else None,
+        process_wrench=(parse_process_wrench(sc, data["process_wrench"], sidecar_path.parent, on_platform)
+                        if data.get("process_wrench") is not None else None),
+    )
+    transmission = parse_transmissions(sc, data.get("transmission") or {}, tuple(actuated),
+                                       {name: joints[name].type for name in actuated})
     return Description(
         name=str(data.get("name") or robot_name or sidecar_path.stem),
         urdf_path=uf,
@@ -376,6 +391,8 @@ def load_description(spec: str | Path, *, check_home: bool = True) -> Descriptio
         s_joint_bodies=s_joint_bodies,
         trajectory=trajectory,
         notes=notes,
+        loads=loads,
+        transmission=transmission,
     )
 
 

@@ -12,6 +12,8 @@ from typing import Literal
 
 import numpy as np
 
+from .loads import NO_LOADS, ExternalLoads, Transmission
+
 JointType = Literal["revolute", "continuous", "prismatic", "fixed"]
 ClosureType = Literal["point", "weld"]
 VirtualJointType = Literal["revolute", "prismatic"]
@@ -66,6 +68,8 @@ class Joint:
             link frame, 4x4.
         axis: unit axis in the joint (child) frame; zeros for a fixed joint.
         lower, upper: position limits [rad or m], None when the URDF gives none.
+        effort, velocity: the URDF ``<limit>``'s effort [N or N m] and velocity [m/s or rad/s]
+            limits, None when the URDF gives none.
     """
 
     name: str
@@ -76,6 +80,8 @@ class Joint:
     axis: np.ndarray
     lower: float | None = None
     upper: float | None = None
+    effort: float | None = None
+    velocity: float | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "origin", _frozen_array(self.origin, (4, 4)))
@@ -199,6 +205,8 @@ class Description:
             simplifications).
         trajectory: the sidecar's ``trajectory`` mapping (see :mod:`pkm_dyn.trajectory`).
         notes: free-text assumptions the description states.
+        loads: external loads (payload, process wrench; :mod:`.loads`), taken by both solvers.
+        transmission: actuated joint -> its lead screw or gear and rotor (the loads report).
     """
 
     name: str
@@ -220,6 +228,8 @@ class Description:
     s_joint_bodies: tuple[str, ...] = ()
     trajectory: dict = field(default_factory=dict)
     notes: tuple[str, ...] = ()
+    loads: ExternalLoads = NO_LOADS
+    transmission: dict[str, Transmission] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "gravity_m_s2", _frozen_array(self.gravity_m_s2, (3,)))

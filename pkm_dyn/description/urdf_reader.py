@@ -145,15 +145,21 @@ def read_urdf(path: str | Path) -> tuple[str, dict[str, Link], dict[str, Joint]]
             if norm < 1e-12:
                 raise DescriptionError(source, f"joint {name!r}: axis has zero length")
             axis = axis / norm
-        lower = upper = None
+        lower = upper = effort = velocity = None
         limit_el = element.find("limit")
+        if limit_el is not None and jtype in ("revolute", "prismatic", "continuous"):
+            if limit_el.get("effort") is not None:
+                effort = float(_floats(source, limit_el.get("effort"), 1, f"joint {name!r} <limit effort>")[0])
+            if limit_el.get("velocity") is not None:
+                velocity = float(_floats(source, limit_el.get("velocity"), 1, f"joint {name!r} <limit velocity>")[0])
         if limit_el is not None and jtype in ("revolute", "prismatic"):
             if limit_el.get("lower") is not None:
                 lower = float(_floats(source, limit_el.get("lower"), 1, f"joint {name!r} <limit lower>")[0])
             if limit_el.get("upper") is not None:
                 upper = float(_floats(source, limit_el.get("upper"), 1, f"joint {name!r} <limit upper>")[0])
         joints[name] = Joint(
-            name=name, type=jtype, parent=parent, child=child, origin=origin, axis=axis, lower=lower, upper=upper
+            name=name, type=jtype, parent=parent, child=child, origin=origin, axis=axis, lower=lower, upper=upper,
+            effort=effort, velocity=velocity,
         )
     children = [j.child for j in joints.values()]
     for child in set(children):

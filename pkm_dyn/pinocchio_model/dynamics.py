@@ -8,6 +8,8 @@ constraint intensities F_c.
    the self-equilibrated closure forces. F_a has no component in it (the actuators determine
    the motion); lambda is the minimum-norm solution (Euclidean norm of the lambda vector, N and
    N m entries alike), and the closure rows the null space touches are *indeterminate*.
+   A process wrench (the description's loads) is an external force on the tool frame's joint in
+   both rnea calls (Eq. 8's external virtual work); a payload is in the model's inertias.
 3. The closure forces go into ``fext`` (lambda on frame2's body at frame2's origin, minus lambda
    on frame1's body), and ``rnea(q, v, a, fext)`` gives ``data.f``; the platform's parent joint
    wrench is then the wrench the tree limb applies on the platform. Its ``tau`` must equal
@@ -135,10 +137,28 @@ class DynamicsWorkspace:
         T[:3] = np.where(self.vj_revolute[:, None], linear, s).T
         return T
 
-    def solve(self, q: np.ndarray, v: np.ndarray, a: np.ndarray, J: np.ndarray, sample: int, time_s: float) -> SampleForces:
+    def _process_fext(self, wrench: np.ndarray | None) -> dict[int, np.ndarray]:
+        """The process wrench (f; m) as given by the description (K or tool axes, about the tool
+        origin) as a world wrench about the origin O of K, keyed by the tool frame's joint id."""
+        process = self.clm.description.loads.process_wrench
+        if process is None or wrench is None:
+            return {}
+        frame_id = self.model.getFrameId(process.frame, pin.FrameType.BODY)
+        oMf = pin.updateFramePlacement(self.model, self.data, frame_id)
+        force, moment = np.asarray(wrench[:3], dtype=float), np.asarray(wrench[3:], dtype=float)
+        if process.expressed_in == "tool":
+            force, moment = oMf.rotation @ force, oMf.rotation @ moment
+        world = np.concatenate([force, moment + _cross_matrix(oMf.translation) @ force])
+        return {int(self.model.frames[frame_id].parentJoint): world}
+
+    def solve(self, q: np.ndarray, v: np.ndarray, a: np.ndarray, J: np.ndarray, sample: int, time_s: float,
+              process_wrench: np.ndarray | None = None) -> SampleForces:
         """Inverse dynamics at (q, v, a); needs ``data`` at ``forwardKinematics(q, v, a)`` with the
-        closures' ``calc`` done (as :meth:`KinematicsWorkspace.solve` leaves it)."""
+        closures' ``calc`` done (as :meth:`KinematicsWorkspace.solve` leaves it).
+        ``process_wrench``: the description's process wrench at this sample, (f; m) [N, N m] in
+        its ``expressed_in`` axes about the tool frame's origin (applied on the platform)."""
         model, data, f, m, nv = self.model, self.data, self.f, self.m, self.nv
+        process = self._process_fext(process_wrench)
         # the reference point A in K [m] (Pinocchio's world frame is the base frame K)
         A_point_K = pin.updateFramePlacement(model, data, self.clm.reference_frame_id).translation.copy()
         G = self._closure_map_A_K(A_point_K)
@@ -148,7 +168,11 @@ class DynamicsWorkspace:
         for spec, cd in zip(self.clm.closures, self.cds):
             closure_world.append((spec, cd.oMc1.copy(), cd.oMc2.translation.copy()))
 
-        tau = pin.rnea(model, data, q, v, a).copy()
+        for jid in range(model.njoints):
+            self.fext[jid] = pin.Force.Zero()
+        for jid, world in process.items():
+            self.fext[jid] = data.oMi[jid].actInv(pin.Force(world))
+        tau = pin.rnea(model, data, q, v, a, self.fext).copy()
         D = self.D
         D[:, f:] = J.T
         U, s, Vt = np.linalg.svd(D, full_matrices=True)
@@ -168,7 +192,9 @@ class DynamicsWorkspace:
         kkt_residual = float(np.max(np.abs(D @ x - tau)))
 
         # closure forces as external forces: +lambda on frame2's body, -lambda on frame1's body
-        sums = {jid: np.zeros(6) for jid in self.touched}
+        sums = {jid: np.zeros(6) for jid in set(self.touched) | set(process)}
+        for jid, world in process.items():
+            sums[jid] += world
         for spec, oMc1, p2 in closure_world:
             lam_c = lam[spec.rows]
             if spec.type == "point":

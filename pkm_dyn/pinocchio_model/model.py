@@ -4,7 +4,7 @@ r"""The Pinocchio closed-loop model of a description: URDF spanning tree plus lo
 ``PointAnchorConstraintModel`` (``point``: 3 rows, the two frame origins coincide) or a
 ``FrameAnchorConstraintModel`` (``weld``: 6 rows, the two frames coincide). Gravity and the
 reflected rotor / lead-screw inertia (``model.armature``) come from the description, not from
-Pinocchio's defaults. Everything is looked up by name: Pinocchio's joint order is a depth-first
+Pinocchio's defaults; a sidecar payload is appended to the inertia of its frame's joint. Everything is looked up by name: Pinocchio's joint order is a depth-first
 walk that need not match the description's ``joint_order``.
 
 Conventions (``docs/method.md``):
@@ -261,6 +261,11 @@ def _build_tree(description: Description, use_armature: bool) -> tuple[pin.Model
         for name, value in description.armature.items():
             armature[model.idx_vs[joint_ids[name]]] = value
     model.armature = armature
+    payload = description.loads.payload
+    if payload is not None:  # a rigid body on its platform frame: added to that joint's inertia
+        frame = model.frames[_frame_id(description, model, payload.frame, "payload.frame")]
+        inertia = pin.Inertia(payload.mass_kg, np.array(payload.com_m), np.array(payload.inertia_com_kg_m2))
+        model.appendBodyToJoint(int(frame.parentJoint), inertia, frame.placement)
     return model, joint_ids, joint_names
 
 

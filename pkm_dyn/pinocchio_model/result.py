@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..joint_reactions import JointReactions
 from ..results import ForceSeries, write_csv
 
 #: units of the residual columns (weld closures mix translation and rotation rows)
@@ -79,6 +80,7 @@ class PinocchioResult:
         max_condition_number: largest condition number met (K or [S J^T]).
         condition_number_bound: the bound past which a pose is reported singular.
         use_armature: whether the description's armature was applied.
+        reactions: every real joint's reaction (:mod:`.reactions`, docs/joint_reactions.md).
     """
 
     forces: ForceSeries
@@ -101,6 +103,7 @@ class PinocchioResult:
     max_condition_number: float
     condition_number_bound: float
     use_armature: bool
+    reactions: JointReactions | None = None
 
     def __post_init__(self) -> None:
         n = self.forces.time_s.shape[0]

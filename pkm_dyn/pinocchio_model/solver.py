@@ -12,11 +12,13 @@ import numpy as np
 import pinocchio as pin
 
 from ..description import Description
+from ..joint_reactions import JointReactions
 from ..results import ForceSeries, Progress
 from ..trajectory import TaskSamples
 from .dynamics import DynamicsWorkspace
 from .kinematics import CONDITION_NUMBER_BOUND, KinematicsWorkspace
 from .model import ClosedLoopModel, build_closed_loop_model
+from .reactions import INDETERMINATE_TOL as REACTION_INDETERMINATE_TOL, ReactionWorkspace
 from .result import PinocchioResult, Residuals
 
 #: A null-space basis entry (orthonormal basis, entries O(1) where it acts, ~1e-15 of round-off
@@ -66,6 +68,12 @@ def solve_model(
     sensitivity = np.zeros(nvj)
     null_dim = 0
     step = max(1, n // PROGRESS_STEPS)
+    reactions = ReactionWorkspace(clm)
+    nj = len(reactions.joints)
+    R_K, R_child, R_origin, R_rot = np.empty((n, nj, 6)), np.empty((n, nj, 6)), np.empty((n, nj, 3)), np.empty((n, nj, 3, 3))
+    R_sensitivity = np.zeros(nj)
+    process = description.loads.process_wrench
+    process_samples = process.sample(samples.time_s) if process is not None else None
 
     q_from = clm.configuration(dict(initial_positions)) if initial_positions is not None else clm.q_home
     x_from = kin.task_values(q_from)
@@ -79,7 +87,10 @@ def solve_model(
             q_from, x_from = Q[k - 1], x[k - 1]
             q_guess = pin.integrate(model, q_from, V[k - 1] * dt + 0.5 * Acc[k - 1] * dt * dt)
         ks = kin.solve(q_guess, x[k], xd[k], xdd[k], k, time_k, q_from=q_from, x_from=x_from)
-        fs = dyn.solve(ks.q, ks.v, ks.a, ks.J, k, time_k)
+        fs = dyn.solve(ks.q, ks.v, ks.a, ks.J, k, time_k,
+                       process_wrench=None if process_samples is None else process_samples[k])
+        R_K[k], R_child[k], R_origin[k], R_rot[k], sensitivity_k = reactions.sample(kin.data, fs.lambda_, fs.nullspace_lambda)
+        R_sensitivity = np.maximum(R_sensitivity, sensitivity_k)
         Q[k], V[k], Acc[k] = ks.q, ks.v, ks.a
         F_a[k], F_c[k], lam[k], wrench[k] = fs.F_a, fs.F_c, fs.lambda_, fs.wrench_tree_A_K
         res["closure_position"][k] = ks.position_residual
@@ -110,13 +121,18 @@ def solve_model(
         constraint_names=names, constraint_units=description.constraint_units,
     )
     residuals = Residuals(newton_iterations=iterations, **res)
+    joint_reactions = JointReactions(
+        solver="pinocchio", time_s=np.array(t, dtype=float), joints=reactions.joints, wrench_K=R_K, wrench_child=R_child,
+        origin_K=R_origin, R_K_child=R_rot,
+        indeterminate=tuple(rj.name for rj, value in zip(reactions.joints, R_sensitivity) if value > REACTION_INDETERMINATE_TOL),
+        indeterminate_constraints=constraints)
     return PinocchioResult(
         forces=forces, joint_names=clm.joint_names, q_names=clm.q_names, q=Q, v_names=clm.v_names,
         v_units=clm.v_units, v=V, a=Acc, lambda_labels=labels, lambda_units=clm.lambda_units, lambda_=lam,
         wrench_tree_A_K=wrench, residuals=residuals, indeterminate=rows, indeterminate_constraints=constraints,
         F_c_sensitivity=sensitivity, indeterminacy_note=_indeterminacy_note(rows, constraints, null_dim),
         max_condition_number=float(max(np.max(res["condition_kinematics"]), np.max(res["condition_dynamics"]))) if n else 0.0,
-        condition_number_bound=condition_number_bound, use_armature=clm.use_armature,
+        condition_number_bound=condition_number_bound, use_armature=clm.use_armature, reactions=joint_reactions,
     )
 
 

@@ -242,6 +242,11 @@ def compile_description(description: Description) -> ScrewModel:
     for link in desc.massive_links():
         if desc.body_of(link) == platform_body:
             bodies.append(_body(desc, link, index[link], PLATFORM, 6, link in s_bodies, False))
+    payload = desc.loads.payload
+    if payload is not None:  # one more platform body, placed by its frame (pkm_dyn.description.loads)
+        bodies.append(Body(link=f"payload@{payload.frame}", link_index=index[payload.frame], owner=PLATFORM,
+                           joint_count=6, mass_kg=float(payload.mass_kg), com_m=payload.com_m,
+                           inertia_com_kg_m2=payload.inertia_com_kg_m2, s_joint_body=False, active_limb=False))
 
     return ScrewModel(
         description=desc,

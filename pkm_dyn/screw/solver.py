@@ -14,12 +14,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..description import Description
+from ..joint_reactions import JointReactions
 from ..results import ForceSeries, Progress
 from ..trajectory import TaskSamples
 from .chains import ScrewModel, compile_description
 from .dynamics import PaperAssumptions, dynamic_bodies, generalized_forces, gravity_wrench, inertial_wrench
-from .kinematics import MAX_CONDITION_NUMBER, Configuration, Motion, body_motion, check_home, configuration, \
-    motion_from_joints, motion_from_task, partial_screws
+from .kinematics import MAX_CONDITION_NUMBER, Configuration, Motion, body_adjoint, body_motion, check_home, \
+    configuration, motion_from_joints, motion_from_task, partial_screws
+from .loads import external_wrench_A_K
+from .reactions import BodyLoad, joint_reactions, limb_wrenches, platform_residual
 from .position import position_residuals, solve_positions, velocity_residuals
 
 
@@ -54,6 +57,12 @@ class ScrewResult:
             from :func:`solve_joint_state`).
         constraint_twist_residual: largest |w_c . $t| over the constraint wrenches per sample
             (N,) [m/s, rad/s]: ``W_c^T $t = A_c qdot_c = 0`` in real motion (Eq. 1).
+        reactions: every real joint's reaction (:mod:`.reactions`, docs/joint_reactions.md).
+        external_wrench_A_K: the process wrench on the platform about A in K' (N, 6) [N, N m]
+            (zeros without one).
+        limb_wrenches_A_K: each limb's wrench on the platform about A in K' (N, limbs, 6).
+        platform_balance_residual: max |sum of the limbs' wrenches + platform bodies' wrenches +
+            process wrench| per sample (N,) [N, N m] (zero up to round-off: a check).
     """
 
     forces: ForceSeries
@@ -80,6 +89,10 @@ class ScrewResult:
     closure_velocity_residual: np.ndarray
     task_velocity_residual: np.ndarray
     constraint_twist_residual: np.ndarray
+    reactions: JointReactions | None = None
+    external_wrench_A_K: np.ndarray | None = None
+    limb_wrenches_A_K: np.ndarray | None = None
+    platform_balance_residual: np.ndarray | None = None
 
     @property
     def max_condition_number(self) -> float:
@@ -94,7 +107,7 @@ def _dynamics(model: ScrewModel, config: Configuration, motion: Motion, assumpti
               time_s: np.ndarray, description: Description, task: TaskSamples | None) -> ScrewResult:
     count = time_s.shape[0]
     bodies, inertias = dynamic_bodies(model, assumptions)
-    screws, wrenches, twists, accelerators = [], [], [], []
+    screws, wrenches, twists, accelerators, loads = [], [], [], [], []
     for body, inertia in zip(bodies, inertias):
         twist_L, accelerator_L = body_motion(model, config, motion, body)
         wrench_L = inertial_wrench(inertia, twist_L, accelerator_L) + gravity_wrench(
@@ -103,7 +116,15 @@ def _dynamics(model: ScrewModel, config: Configuration, motion: Motion, assumpti
         wrenches.append(wrench_L)
         twists.append(twist_L)
         accelerators.append(accelerator_L)
+        loads.append(BodyLoad(body, body_adjoint(model, config, body), wrench_L))
     F = generalized_forces(count, screws, wrenches)
+    # Eq. (8) with the process wrench's virtual work: T_p = W^-T A in K'
+    external = external_wrench_A_K(model, config, time_s)
+    F -= np.einsum("nik,ni->nk", config.W_invT_A, external)
+    joint_forces = F.copy()  # what the joints transmit: F_a less the armature term
+    limb_w = limb_wrenches(model, config, joint_forces, loads)
+    reactions = joint_reactions(model, config, joint_forces, loads, time_s)
+    balance = np.abs(platform_residual(model, limb_w, loads, external)).max(axis=1)
     f = model.dof
     if not assumptions.neglect_armature:
         F[:, :f] += model.armature * motion.qddot[:, :f]
@@ -145,6 +166,8 @@ def _dynamics(model: ScrewModel, config: Configuration, motion: Motion, assumpti
         body_R_K=config.link_R[:, link_indices], body_p_K=config.link_p[:, link_indices],
         closure_residual=closure_residual, task_residual_m=task_residual, closure_velocity_residual=closure_velocity,
         task_velocity_residual=task_velocity, constraint_twist_residual=constraint_twist,
+        reactions=reactions, external_wrench_A_K=external, limb_wrenches_A_K=np.stack(limb_w, axis=1),
+        platform_balance_residual=balance,
     )
 
 
