@@ -27,6 +27,7 @@ from pkm_dyn.errors import DescriptionError
 from pkm_dyn.trajectory import TaskSamples, description_samples
 
 from .compare import Comparison, compare, format_table
+from .compare_reactions import ReactionComparison, compare_reactions, format_reaction_table
 from .progress import ProgressBar
 
 if TYPE_CHECKING:
@@ -84,10 +85,12 @@ class ValidationRun:
     comparison: Comparison
     ablation: tuple[AblationRow, ...]
     timings_s: dict[str, float]
+    #: the joint reactions compared (second channel group); None when a solver gave none
+    reactions: ReactionComparison | None = None
 
     @property
     def passed(self) -> bool:
-        return self.comparison.passed
+        return self.comparison.passed and (self.reactions is None or self.reactions.passed)
 
     def assumptions(self) -> list[str]:
         """The modelling assumptions to state wherever results are shown."""
@@ -152,6 +155,9 @@ def run_validation(
     indeterminate = tuple(reference.indeterminate_constraints)
     length_m = mechanism_length_m(description)
     comparison = compare(reference.forces, candidate.forces, threshold, indeterminate, length_m)
+    reactions = None
+    if reference.reactions is not None and candidate.reactions is not None:
+        reactions = compare_reactions(reference.reactions, candidate.reactions, threshold, length_m)
     ablation: list[AblationRow] = []
     if level == "paper":
         start = time.perf_counter()
@@ -166,7 +172,7 @@ def run_validation(
         timings["ablation_s"] = time.perf_counter() - start
     return ValidationRun(level=level, description=description, screw_description=screw_description, samples=task,
                          reference=reference, candidate=candidate, comparison=comparison, ablation=tuple(ablation),
-                         timings_s=timings)
+                         timings_s=timings, reactions=reactions)
 
 
 def _flags(assumptions: object) -> dict[str, bool]:
@@ -196,11 +202,21 @@ def run_cli_validation(args: argparse.Namespace) -> int:
     print(f"{d.name}: {run.samples.count} samples over {run.samples.time_s[-1]:.3g} s, level {run.level}, "
           f"threshold max|res|/peak < {run.comparison.threshold_rel:g}")
     print(format_table(run.comparison))
+    if run.reactions is not None:
+        print("\njoint reactions (parent on child, at the joint origin; residual over the six components in K):")
+        print(format_reaction_table(run.reactions))
     if run.ablation:
         print("\nablation (max |residual| / peak, each simplification alone):")
         print(format_ablation(run))
     paths = write_report(run, Path(args.out))
-    verdict = "PASS" if run.passed else f"FAIL (worst: {run.comparison.worst.channel}, {run.comparison.worst.max_rel:.3e})"
+    if run.passed:
+        verdict = "PASS"
+    elif not run.comparison.passed:
+        verdict = f"FAIL (worst: {run.comparison.worst.channel}, {run.comparison.worst.max_rel:.3e})"
+    else:
+        worst = run.reactions.worst if run.reactions is not None else None
+        verdict = ("FAIL (joint reactions: indeterminacy flags differ)" if worst is None or worst.passed
+                   else f"FAIL (worst joint reaction: {worst.joint}, {worst.max_rel:.3e})")
     print(f"\n{verdict}; report in {paths['residuals.json'].parent}")
     sys.stdout.flush()
     return 0 if run.passed else 1

@@ -105,3 +105,34 @@ def plot_ablation(run) -> Figure:
     ax.set_title(f"{run.description.name}: share of each simplification (threshold dotted)", fontsize=10)
     fig.tight_layout()
     return fig
+
+
+def plot_reaction_residuals(run) -> Figure:
+    """Per joint: the reaction residual over peak, force and moment parts (six components in K),
+    log scale, with the pass threshold; indeterminate joints hatched (not compared)."""
+    stats = run.reactions.joints
+    fig = Figure(figsize=(max(7.0, 0.45 * len(stats) + 2.0), 4.4))
+    ax = fig.subplots()
+    x = np.arange(len(stats))
+    floor = 1e-17
+    for offset, attr, label, color in ((-0.2, "force_rel", "force: max |df| / peak |f|", "tab:blue"),
+                                       (0.2, "moment_rel", "moment: max |dm| / peak |m|", "tab:orange")):
+        values = [max(getattr(s, attr), floor) for s in stats]
+        bars = ax.bar(x + offset, values, 0.4, label=label, color=color)
+        for bar, s in zip(bars, stats):
+            if not s.compared:
+                bar.set_hatch("//")
+                bar.set_alpha(0.4)
+    ax.set_yscale("log")
+    top = max([3.0 * run.reactions.threshold_rel] + [3.0 * s.max_rel for s in stats if np.isfinite(s.max_rel)])
+    ax.set_ylim(bottom=1e-17, top=top)  # the threshold always in view
+    ax.axhline(run.reactions.threshold_rel, color="tab:red", ls=":", lw=1.0,
+               label=f"threshold {run.reactions.threshold_rel:g}")
+    ax.set_xticks(x, [s.joint for s in stats], rotation=60, ha="right", fontsize=8)
+    ax.set_ylabel("max |residual| / peak [-]")
+    ax.grid(alpha=0.3, axis="y", which="both")
+    ax.legend(fontsize=8, loc="upper left")
+    note = " (hatched: indeterminate, not compared)" if any(not s.compared for s in stats) else ""
+    ax.set_title(f"{run.description.name}: joint reactions, screw - Pinocchio ({run.level} level){note}", fontsize=10)
+    fig.tight_layout()
+    return fig

@@ -2,7 +2,7 @@
 
 Files: ``residuals.json`` (per-channel statistics, verdict, assumptions), ``timeseries.csv``
 (time and both solvers' F_a and F_c, units in the headers), ``fig3_forces.png``,
-``residuals.png``, ``report.md`` (the tables and the assumptions), ``pinocchio_model.npz`` /
+``residuals.png``, ``reaction_residuals.png`` (the joint reactions' residuals), ``report.md`` (the tables and the assumptions), ``pinocchio_model.npz`` /
 ``.csv`` (the reference model's joint motion, closure forces and residuals), and for the paper
 level ``ablation.png``.
 """
@@ -17,8 +17,9 @@ from pkm_dyn.errors import PkmDynError
 from pkm_dyn.results import write_csv
 
 from .compare import channel_labels, format_table, stacked
+from .compare_reactions import format_reaction_table
 from .harness import ValidationRun, format_ablation
-from .plots import plot_ablation, plot_fig3, plot_residuals
+from .plots import plot_ablation, plot_fig3, plot_reaction_residuals, plot_residuals
 
 
 def residuals_json(run: ValidationRun) -> dict:
@@ -30,8 +31,9 @@ def residuals_json(run: ValidationRun) -> dict:
         "samples": int(run.samples.count),
         "duration_s": float(run.samples.time_s[-1] - run.samples.time_s[0]),
         "threshold_rel": float(c.threshold_rel),
-        "passed": bool(c.passed),
+        "passed": bool(run.passed),
         "channels": {s.channel: s.as_json() for s in c.channels},
+        "forces_passed": bool(c.passed),
         "reference": "pinocchio",
         "candidate": "screw",
         "residual": "screw - pinocchio",
@@ -44,6 +46,8 @@ def residuals_json(run: ValidationRun) -> dict:
                                    "screw": float(run.candidate.max_condition_number)}
     doc["indeterminate_closure_rows"] = [str(r) for r in run.reference.indeterminate]
     doc["indeterminate_constraints"] = [str(r) for r in run.reference.indeterminate_constraints]
+    if run.reactions is not None:
+        doc["reactions"] = run.reactions.as_json()
     if run.ablation:
         doc["ablation"] = [
             {"label": row.label, "assumptions": row.assumptions, "passed": row.comparison.passed,
@@ -69,6 +73,11 @@ def report_markdown(run: ValidationRun) -> str:
              f"Level **{run.level}**, {doc['samples']} samples over {doc['duration_s']:.3g} s; "
              f"pass when max |residual| / peak < {doc['threshold_rel']:g} on every channel: "
              f"**{'PASS' if doc['passed'] else 'FAIL'}**.", "", "```", format_table(run.comparison), "```", ""]
+    if run.reactions is not None:
+        lines += ["## Joint reactions (docs/joint_reactions.md)", "",
+                  "Parent side on child side, at the joint origin; the residual is the largest difference of the six "
+                  "components in K over the joint's peak force (or moment); the magnitudes are for reading.", "",
+                  "```", format_reaction_table(run.reactions), "```", "", "![reaction residuals](reaction_residuals.png)", ""]
     if run.ablation:
         lines += ["## Ablation: each simplification alone (max |residual| / peak)", "", "```", format_ablation(run), "```", ""]
     lines += ["## Assumptions", ""] + [f"- {a}" for a in doc["assumptions"]] + [""]
@@ -101,6 +110,9 @@ def write_report(run: ValidationRun, out_dir: Path) -> dict[str, Path]:
     plot_fig3(run).savefig(paths["fig3_forces.png"], dpi=110)
     paths["residuals.png"] = out_dir / "residuals.png"
     plot_residuals(run).savefig(paths["residuals.png"], dpi=110)
+    if run.reactions is not None:
+        paths["reaction_residuals.png"] = out_dir / "reaction_residuals.png"
+        plot_reaction_residuals(run).savefig(paths["reaction_residuals.png"], dpi=110)
     if run.ablation:
         paths["ablation.png"] = out_dir / "ablation.png"
         plot_ablation(run).savefig(paths["ablation.png"], dpi=110)

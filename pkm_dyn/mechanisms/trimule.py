@@ -352,6 +352,59 @@ def build_sidecar(variant: str = "paper") -> str:
     return "\n".join(lines) + "\n"
 
 
+# ---- the loaded TriMule: the paper model with a tool payload and a drilling wrench ------------
+#: Drilling estimate for the loaded description (documented in urdf/trimule/README.md): a 12 mm
+#: twist drill (118 deg point, kappa_r = 59 deg) at feed f_n = 0.2 mm/rev in steel of specific
+#: cutting force k_c = 2000 N/mm^2, with the usual drilling formulas: thrust
+#: F_f = 0.5 k_c (D/2) f_n sin(kappa_r) and torque M_c = k_c f_n D^2 / 8000 [N m, D in mm].
+DRILL_DIAMETER_MM = 12.0
+DRILL_FEED_MM_PER_REV = 0.2
+DRILL_KC_N_PER_MM2 = 2000.0
+DRILL_KAPPA_RAD = math.radians(59.0)
+DRILL_THRUST_N = 0.5 * DRILL_KC_N_PER_MM2 * (DRILL_DIAMETER_MM / 2.0) * DRILL_FEED_MM_PER_REV * math.sin(DRILL_KAPPA_RAD)
+DRILL_TORQUE_N_M = DRILL_KC_N_PER_MM2 * DRILL_FEED_MM_PER_REV * DRILL_DIAMETER_MM ** 2 / 8000.0
+#: Tool payload on frame A: a spindle attachment modelled as a solid cylinder (radius 0.06 m,
+#: length 0.30 m, 25 kg) on the tool axis, its centre of mass 0.12 m beyond A along the tool z.
+PAYLOAD_MASS_KG = 25.0
+PAYLOAD_COM_M = (0.0, 0.0, 0.12)
+PAYLOAD_RADIUS_M = 0.06
+PAYLOAD_LENGTH_M = 0.30
+
+
+def build_loaded_sidecar() -> str:
+    """The sidecar ``trimule_loaded.yaml``: the paper model (``trimule.urdf``) with a tool payload
+    on frame A, a constant drilling wrench at A in the tool frame (the workpiece pushes the drill
+    back along -z and resists its rotation about +z), and lead-screw transmissions."""
+    base = build_sidecar("paper")
+    head, notes = base.split("notes:\n")
+    head = head.replace("(variant 'paper')", "(loaded: the paper model with a payload and a drilling wrench)")
+    head = head.replace("name: TriMule R(2RPS-RP)-UPS (paper model)", "name: TriMule R(2RPS-RP)-UPS (paper model, drilling)")
+    m, r, length = PAYLOAD_MASS_KG, PAYLOAD_RADIUS_M, PAYLOAD_LENGTH_M
+    ixx = m * (3.0 * r * r + length * length) / 12.0
+    izz = m * r * r / 2.0
+    lines = [
+        "payload:  # spindle attachment: a solid cylinder on the tool axis (urdf/trimule/README.md)",
+        "  frame: A",
+        f"  mass_kg: {m!r}",
+        f"  com_m: [{', '.join(repr(c) for c in PAYLOAD_COM_M)}]",
+        f"  inertia_kg_m2: {{ixx: {ixx!r}, iyy: {ixx!r}, izz: {izz!r}}}",
+        "process_wrench:  # drilling: thrust F_f = 0.5 k_c (D/2) f_n sin(kappa_r), torque M_c = k_c f_n D^2 / 8000",
+        "  frame: A",
+        "  expressed_in: tool",
+        f"  force_N: [0.0, 0.0, {-DRILL_THRUST_N!r}]",
+        f"  moment_N_m: [0.0, 0.0, {-DRILL_TORQUE_N_M!r}]",
+        f"transmission:  # ball screws of lead {SCREW_LEAD_M} m/rev, rotor {ROTOR_INERTIA_KG_M2} kg m^2 (as trimule_full)",
+    ]
+    for i in (1, 2, 3):
+        lines.append(f"  L{i}_P: {{lead_m_per_rev: {SCREW_LEAD_M!r}, rotor_inertia_kg_m2: {ROTOR_INERTIA_KG_M2!r}}}")
+    extra = [
+        f"tool payload {m} kg on frame A, centre of mass {PAYLOAD_COM_M} m, a solid cylinder r = {r} m, L = {length} m (assumption)",
+        f"drilling wrench at A in the tool frame: thrust {DRILL_THRUST_N:.1f} N along -z, torque {DRILL_TORQUE_N_M:.2f} N m about -z: "
+        f"D = {DRILL_DIAMETER_MM:g} mm, f_n = {DRILL_FEED_MM_PER_REV:g} mm/rev, k_c = {DRILL_KC_N_PER_MM2:g} N/mm^2, kappa_r = 59 deg (assumption)",
+    ]
+    return head + "\n".join(lines) + "\nnotes:\n" + notes + "".join(f"  - {json.dumps(note)}\n" for note in extra)
+
+
 def write_all(folder: Path) -> list[Path]:
     """Write every variant's URDF and sidecar into ``folder``."""
     folder.mkdir(parents=True, exist_ok=True)
@@ -362,6 +415,9 @@ def write_all(folder: Path) -> list[Path]:
             path = folder / f"{stem}{suffix}"
             path.write_text(text)
             written.append(path)
+    path = folder / "trimule_loaded.yaml"  # reuses trimule.urdf
+    path.write_text(build_loaded_sidecar())
+    written.append(path)
     return written
 
 
