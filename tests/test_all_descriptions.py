@@ -23,3 +23,8 @@ def test_exact_level_passes(spec: Path) -> None:
     failing = [f"{c.channel} {c.max_rel:.2e}" for c in run.comparison.channels if not c.passed]
     assert run.passed, f"{description.name}: channels over {EXACT_THRESHOLD_REL:g} x peak: {failing}"
     assert len(run.comparison.channels) == 6
+    # the second channel group: every real joint's reaction, six components in K
+    assert run.reactions is not None and run.reactions.flags_agree
+    failing = [f"{s.joint} {s.max_rel:.2e}" for s in run.reactions.joints if not s.passed]
+    assert run.reactions.passed, f"{description.name}: joint reactions over {EXACT_THRESHOLD_REL:g} x peak: {failing}"
+    assert sum(s.compared for s in run.reactions.joints) >= 6
