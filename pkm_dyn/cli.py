@@ -1,7 +1,7 @@
-"""The ``pkm-dyn`` command line: ``describe``, ``assemble`` and ``validate``.
+"""The ``pkm-dyn`` command line: ``describe``, ``assemble``, ``validate`` and ``loads``.
 
-``main(argv)`` is testable in-process. Exit status: 0 success, 1 a validation channel failed,
-2 bad input (one-line message on stderr, no traceback).
+``main(argv)`` is testable in-process. Exit status: 0 success, 1 a validation channel failed
+(for ``loads``: its cross-check), 2 bad input (one-line message on stderr, no traceback).
 """
 from __future__ import annotations
 
@@ -45,6 +45,12 @@ def _validate(args: argparse.Namespace) -> int:
     return run_cli_validation(args)
 
 
+def _loads(args: argparse.Namespace) -> int:
+    from pkm_dyn.harness.loads_report import run_cli_loads
+
+    return run_cli_loads(args)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="pkm-dyn",
@@ -69,6 +75,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a different description for the screw solver (a perturbed model with the same joints)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=_validate)
+    p = sub.add_parser("loads", help="design loads (actuators, motors, joint bearings, URDF limits) under the sidecar's "
+                                     "payload and process wrench; runs the cross-check too (exit 1 if it fails)")
+    p.add_argument("spec", help="sidecar .yaml, or a .urdf with a same-stem sidecar beside it")
+    p.add_argument("--out", default="out/loads", help="report folder (default: out/loads)")
+    p.add_argument("--duration", type=float, default=None, help="trajectory duration [s] (default: the sidecar's)")
+    p.add_argument("--samples", type=int, default=None, help="number of samples (default: the sidecar's)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(run=_loads)
     return parser
 
 
