@@ -27,4 +27,4 @@ def test_exact_level_passes(spec: Path) -> None:
     assert run.reactions is not None and run.reactions.flags_agree
     failing = [f"{s.joint} {s.max_rel:.2e}" for s in run.reactions.joints if not s.passed]
     assert run.reactions.passed, f"{description.name}: joint reactions over {EXACT_THRESHOLD_REL:g} x peak: {failing}"
-    assert sum(s.compared for s in run.reactions.joints) >= 6
+    assert sum(s.compared for s in run.reactions.joints) >= 5  # the shared-frame TriMule: limb 1 and R1

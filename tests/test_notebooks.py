@@ -11,7 +11,8 @@ NOTEBOOKS = sorted((Path(__file__).resolve().parent.parent / "notebooks").glob("
 
 
 def test_there_are_notebooks() -> None:
-    assert {p.stem for p in NOTEBOOKS} >= {"01_trimule_validation", "02_paper_style_study", "03_swap_a_mechanism"}
+    assert {p.stem for p in NOTEBOOKS} >= {"01_trimule_validation", "02_paper_style_study", "03_swap_a_mechanism",
+                                          "04_design_loads"}
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)

@@ -32,7 +32,9 @@ def test_power_balance_on_every_shipped_description(spec: Path) -> None:
     energy = kinetic - np.einsum("nbi,b,i->n", com_K, np.array([b.mass_kg for b in bodies]), description.gravity_m_s2)
     dt = samples.time_s[1] - samples.time_s[0]
     d_energy = (-energy[4:] + 8 * energy[3:-1] - 8 * energy[1:-3] + energy[:-4]) / (12 * dt)
-    power = np.sum(result.forces.F_a * result.qdot[:, :f], axis=1)[2:-2]
+    # the actuators' power plus the process wrench's (docs/joint_reactions.md), zero without one
+    external = np.einsum("ni,ni->n", result.external_wrench_A_K, result.platform_twist_K)
+    power = (np.sum(result.forces.F_a * result.qdot[:, :f], axis=1) + external)[2:-2]
     scale = np.abs(power).max()
     assert scale > 1.0  # W: the trajectory does work
     # as in test_screw_dynamics: fourth-order differences are exact to ~1e-7 relative here
