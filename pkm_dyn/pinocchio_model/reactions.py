@@ -49,6 +49,11 @@ class ReactionWorkspace:
         desc = clm.description
         self.frame1 = [self.model.getFrameId(desc.closures[s.name].frame1, pin.FrameType.BODY) for s in clm.closures]
         self.frame2 = [self.model.getFrameId(desc.closures[s.name].frame2, pin.FrameType.BODY) for s in clm.closures]
+        self.tree_rows = [j for j, (kind, _) in enumerate(self.entries) if kind == "tree"]
+        self.tree_jids = [index for kind, index in self.entries if kind == "tree"]
+        self.closure_rows = [j for j, (kind, _) in enumerate(self.entries) if kind == "closure"]
+        self.closure_indices = [index for kind, index in self.entries if kind == "closure"]
+        self.closure_frames = tuple(dict.fromkeys(self.frame1 + self.frame2))
         supports = [set(int(j) for j in self.model.supports[jid]) for jid in range(self.model.njoints)]
         # sign of closure c's load on the subtree of tree joint jid: -1 (frame2 in it), +1 (frame1 in it)
         self.subtree_sign = np.zeros((self.model.njoints, len(clm.closures)))
@@ -77,33 +82,36 @@ class ReactionWorkspace:
         """One sample: (wrench_K (J, 6), wrench_child (J, 6), origin_K (J, 3), R_K_child (J, 3, 3),
         sensitivity (J,)) [N, N m, m, -, N or N m per unit]. ``data`` as the last rnea left it."""
         model = self.model
-        for fid in set(self.frame1) | set(self.frame2):
+        for fid in self.closure_frames:
             pin.updateFramePlacement(model, data, fid)
-        closure_world = self._closure_world(data, lam)
-        null_world = [self._closure_world(data, null_lambda[:, k]) for k in range(null_lambda.shape[1])]
         count = len(self.joints)
         wrench_K, wrench_child = np.zeros((count, 6)), np.zeros((count, 6))
         origin, R_child, sensitivity = np.zeros((count, 3)), np.zeros((count, 3, 3)), np.zeros(count)
-        for j, (kind, index) in enumerate(self.entries):
-            if kind == "tree":
-                oMi = data.oMi[index]
-                R, o = oMi.rotation, oMi.translation
-                local = data.f[index].vector
-                wrench_child[j] = local
-                wrench_K[j] = np.concatenate([R @ local[:3], R @ local[3:]])
-                changes = [sum(self.subtree_sign[index, c] * w[c] for c in range(len(w))) for w in null_world]
-            else:
-                oMf2 = data.oMf[self.frame2[index]]
-                R, o = oMf2.rotation, oMf2.translation
-                world = closure_world[index]
-                wrench_K[j] = np.concatenate([world[:3], world[3:] - _cross(o) @ world[:3]])
-                wrench_child[j] = np.concatenate([R.T @ wrench_K[j, :3], R.T @ wrench_K[j, 3:]])
-                changes = [w[index] for w in null_world]
-            origin[j], R_child[j] = o, R
-            for change in changes:
-                if np.ndim(change):  # about O -> about the joint origin
-                    moved = np.concatenate([change[:3], change[3:] - _cross(o) @ change[:3]])
-                    sensitivity[j] = max(sensitivity[j], float(np.abs(moved).max()))
+        # tree joints, all at once: data.f in the joint (= child link) frame, rotated into K
+        rows, jids = self.tree_rows, self.tree_jids
+        local = np.array([data.f[jid].vector for jid in jids]).reshape(-1, 6)
+        R = np.array([data.oMi[jid].rotation for jid in jids]).reshape(-1, 3, 3)
+        wrench_child[rows] = local
+        wrench_K[rows] = np.concatenate([np.einsum("jab,jb->ja", R, local[:, :3]),
+                                         np.einsum("jab,jb->ja", R, local[:, 3:])], axis=1)
+        origin[rows] = np.array([data.oMi[jid].translation for jid in jids]).reshape(-1, 3)
+        R_child[rows] = R
+        # closures: lambda, the limb side on the platform side, at frame2's origin
+        closure_world = self._closure_world(data, lam)
+        for j, index in zip(self.closure_rows, self.closure_indices):
+            oMf2 = data.oMf[self.frame2[index]]
+            Rc, o = oMf2.rotation, oMf2.translation
+            world = closure_world[index]
+            wrench_K[j] = np.concatenate([world[:3], world[3:] - _cross(o) @ world[:3]])
+            wrench_child[j] = np.concatenate([Rc.T @ wrench_K[j, :3], Rc.T @ wrench_K[j, 3:]])
+            origin[j], R_child[j] = o, Rc
+        for k in range(null_lambda.shape[1]):  # only where the closures are redundant
+            loads = np.array(self._closure_world(data, null_lambda[:, k]))  # (closures, 6) about O
+            change = np.zeros((count, 6))
+            change[rows] = self.subtree_sign[jids] @ loads
+            change[self.closure_rows] = loads[self.closure_indices]
+            moved = np.concatenate([change[:, :3], change[:, 3:] - np.cross(origin, change[:, :3])], axis=1)
+            sensitivity = np.maximum(sensitivity, np.abs(moved).max(axis=1))
         return wrench_K, wrench_child, origin, R_child, sensitivity
 
 
