@@ -80,6 +80,21 @@ def describe_text(description: Description, rank_mobility: tuple[int, int, int] 
         if nv - rank != gk:
             lines.append(f"  (the counts differ: {rows - rank} closure row(s) are redundant, the mechanism is overconstrained)")
     lines.append(f"  actuated joints: {d.dof}")
+    loads = d.loads
+    if not loads.is_empty or d.transmission:
+        lines.append("")
+        lines.append("external loads and transmissions (docs/joint_reactions.md):")
+        if loads.payload is not None:
+            p = loads.payload
+            lines.append(f"  payload: {p.mass_kg:g} kg on {p.frame!r}, centre of mass {tuple(float(c) for c in p.com_m)} m")
+        if loads.process_wrench is not None:
+            w = loads.process_wrench
+            value = (f"force {tuple(float(v) for v in w.wrench[:3])} N, moment {tuple(float(v) for v in w.wrench[3:])} N m"
+                     if w.time_s is None else f"a time series of {len(w.time_s)} rows from {w.source}")
+            lines.append(f"  process wrench on the platform at {w.frame!r} ({w.expressed_in} axes): {value}")
+        for name, t in d.transmission.items():
+            what = f"lead screw {t.lead_m_per_rev:g} m/rev" if t.kind == "screw" else f"gear ratio {t.gear_ratio:g}"
+            lines.append(f"  transmission {name}: {what}, rotor {t.rotor_inertia_kg_m2:g} kg m^2")
     if d.notes:
         lines.append("")
         lines.append("assumptions:")

@@ -2,7 +2,7 @@
 
 It runs the exact-level cross-check (both solvers, forces and joint reactions) and states its
 residual; the design numbers come from the reference (the Pinocchio model; the screw solver
-agrees with it to the stated residual). Files: ``loads.json``, ``loads.md``,
+agrees with it to the stated residual). Files: ``loads.json``, ``loads.md``, ``loads.csv`` (the actuator and motor time series),
 ``actuators.png`` (F_a, speed and power against time), ``force_speed.png`` (each actuator's
 force-speed path over its URDF effort and velocity limits; the motor's torque-speed path beside
 it when the sidecar gives a transmission), ``bearings.png`` (each joint's peak radial and axial
@@ -30,6 +30,8 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from .harness import ValidationRun, run_validation
+from pkm_dyn.results import write_csv
+
 from .report import ensure_folder
 
 RPM_PER_RAD_S = 60.0 / (2.0 * np.pi)
@@ -342,6 +344,7 @@ def write_loads_report(report: LoadsReport, out_dir: Path) -> dict[str, Path]:
     for name, plot in (("actuators.png", plot_actuators), ("force_speed.png", plot_force_speed), ("bearings.png", plot_bearings)):
         paths[name] = out_dir / name
         plot(report).savefig(paths[name], dpi=110)
+    paths["loads.csv"] = write_csv(out_dir / "loads.csv", report.series)
     paths["loads.md"].write_text(loads_markdown(report))
     return paths
 

@@ -2,7 +2,8 @@
 
 Files: ``residuals.json`` (per-channel statistics, verdict, assumptions), ``timeseries.csv``
 (time and both solvers' F_a and F_c, units in the headers), ``fig3_forces.png``,
-``residuals.png``, ``reaction_residuals.png`` (the joint reactions' residuals), ``report.md`` (the tables and the assumptions), ``pinocchio_model.npz`` /
+``residuals.png``, ``reaction_residuals.png`` (the joint reactions' residuals) and
+``joint_reactions.csv`` (both solvers' reactions, in K and in each child frame), ``report.md`` (the tables and the assumptions), ``pinocchio_model.npz`` /
 ``.csv`` (the reference model's joint motion, closure forces and residuals), and for the paper
 level ``ablation.png``.
 """
@@ -111,6 +112,10 @@ def write_report(run: ValidationRun, out_dir: Path) -> dict[str, Path]:
     paths["residuals.png"] = out_dir / "residuals.png"
     plot_residuals(run).savefig(paths["residuals.png"], dpi=110)
     if run.reactions is not None:
+        columns = {"time [s]": run.reference.forces.time_s}
+        columns.update(run.candidate.reactions.columns())
+        columns.update(run.reference.reactions.columns())
+        paths["joint_reactions.csv"] = write_csv(out_dir / "joint_reactions.csv", columns)
         paths["reaction_residuals.png"] = out_dir / "reaction_residuals.png"
         plot_reaction_residuals(run).savefig(paths["reaction_residuals.png"], dpi=110)
     if run.ablation:
