@@ -293,3 +293,10 @@ def test_the_generator_writes_the_loaded_sidecar() -> None:
     assert description.urdf_path == str((TRIMULE_DIR / "trimule.urdf").resolve())
     assert description.loads.process_wrench.wrench[2] == pytest.approx(-trimule.DRILL_THRUST_N)
     assert set(description.transmission) == {"L1_P", "L2_P", "L3_P"}
+
+
+def test_describe_lists_the_loads(capsys) -> None:
+    assert main(["describe", str(LOADED)]) == 0
+    out = capsys.readouterr().out
+    assert "payload: 25 kg on 'A'" in out and "process wrench on the platform at 'A' (tool axes)" in out
+    assert "transmission L1_P: lead screw 0.025 m/rev" in out
