@@ -90,21 +90,26 @@ class ReactionWorkspace:
         # tree joints, all at once: data.f in the joint (= child link) frame, rotated into K
         rows, jids = self.tree_rows, self.tree_jids
         local = np.array([data.f[jid].vector for jid in jids]).reshape(-1, 6)
-        R = np.array([data.oMi[jid].rotation for jid in jids]).reshape(-1, 3, 3)
+        H = np.array([data.oMi[jid].homogeneous for jid in jids]).reshape(-1, 4, 4)
+        R = H[:, :3, :3]
         wrench_child[rows] = local
-        wrench_K[rows] = np.concatenate([np.einsum("jab,jb->ja", R, local[:, :3]),
-                                         np.einsum("jab,jb->ja", R, local[:, 3:])], axis=1)
-        origin[rows] = np.array([data.oMi[jid].translation for jid in jids]).reshape(-1, 3)
+        wrench_K[rows, :3] = (R @ local[:, :3, None])[..., 0]
+        wrench_K[rows, 3:] = (R @ local[:, 3:, None])[..., 0]
+        origin[rows] = H[:, :3, 3]
         R_child[rows] = R
-        # closures: lambda, the limb side on the platform side, at frame2's origin
-        closure_world = self._closure_world(data, lam)
+        # closures: lambda, the limb side on the platform side, in frame1 axes, about frame2's origin
+        # (a weld's about frame1's, coincident with it at a closed pose: moved to frame2's exactly)
         for j, index in zip(self.closure_rows, self.closure_indices):
-            oMf2 = data.oMf[self.frame2[index]]
-            Rc, o = oMf2.rotation, oMf2.translation
-            world = closure_world[index]
-            wrench_K[j] = np.concatenate([world[:3], world[3:] - _cross(o) @ world[:3]])
-            wrench_child[j] = np.concatenate([Rc.T @ wrench_K[j, :3], Rc.T @ wrench_K[j, 3:]])
-            origin[j], R_child[j] = o, Rc
+            spec = self.clm.closures[index]
+            oMc1, oMf2 = data.oMf[self.frame1[index]], data.oMf[self.frame2[index]]
+            R1, R2, o = oMc1.rotation, oMf2.rotation, oMf2.translation
+            values = lam[spec.rows]
+            force = R1 @ values[:3]
+            moment = np.zeros(3) if spec.type == "point" else \
+                R1 @ values[3:] + _cross(oMc1.translation - o) @ force
+            wrench_K[j, :3], wrench_K[j, 3:] = force, moment
+            wrench_child[j, :3], wrench_child[j, 3:] = R2.T @ force, R2.T @ moment
+            origin[j], R_child[j] = o, R2
         for k in range(null_lambda.shape[1]):  # only where the closures are redundant
             loads = np.array(self._closure_world(data, null_lambda[:, k]))  # (closures, 6) about O
             change = np.zeros((count, 6))
