@@ -12,7 +12,7 @@ from pkm_dyn.cli import main
 from pkm_dyn.description import load_description
 from pkm_dyn.trajectory import description_samples
 
-from .conftest import TRIMULE_DIR, edit
+from .conftest import TRIMULE_DIR
 
 SAMPLES = 21
 
