@@ -1,4 +1,6 @@
-"""The ``pkm-dyn`` command line: ``describe``, ``assemble``, ``validate`` and ``loads``.
+"""The ``pkm-dyn`` command line: ``list``, ``copy``, ``describe``, ``assemble``, ``validate``,
+``suite`` and ``loads``. A description is a sidecar path, a URDF path with a same-stem sidecar
+beside it, or a shipped description's name (``pkm-dyn list``).
 
 ``main(argv)`` is testable in-process. Exit status: 0 success, 1 a validation channel failed
 (for ``loads``: its cross-check), 2 bad input (one-line message on stderr, no traceback).
@@ -10,6 +12,38 @@ import sys
 from collections.abc import Sequence
 
 from .errors import PkmDynError
+
+SPEC_HELP = "a shipped description's name (pkm-dyn list), a sidecar .yaml, or a .urdf with a same-stem sidecar beside it"
+
+
+def _version() -> str:
+    from importlib import metadata
+
+    try:
+        return metadata.version("pkm-dyn")
+    except metadata.PackageNotFoundError:
+        return "0+unknown (not installed)"
+
+
+def _list(args: argparse.Namespace) -> int:
+    from .description.catalog import list_text
+
+    print(list_text())
+    print("\nuse a name wherever a description is asked for (pkm-dyn validate trimule); "
+          "pkm-dyn copy NAME DIR writes one out for editing")
+    return 0
+
+
+def _copy(args: argparse.Namespace) -> int:
+    from .description.catalog import copy_description
+
+    written = copy_description(args.name, args.folder)
+    for path in written:
+        print(f"wrote {path}")
+    sidecar = next(p for p in written if p.name in (f"{args.name}.yaml", f"{args.name}.yml"))
+    print(f"edit them, then: pkm-dyn describe {sidecar} and pkm-dyn validate {sidecar}")
+    return 0
+
 
 def _describe(args: argparse.Namespace) -> int:
     from .description import load_description
@@ -31,6 +65,11 @@ def _assemble(args: argparse.Namespace) -> int:
     home = assemble_home(description)
     if args.write:
         sidecar, _ = resolve_spec(args.spec)
+        from .description.catalog import descriptions_root
+
+        if sidecar.resolve().is_relative_to(descriptions_root().resolve()):
+            raise PkmDynError(f"{sidecar} is a shipped description; pkm-dyn copy it into a folder of yours "
+                              "and assemble the copy")
         write_home(sidecar, home)
         load_description(args.spec)  # the written file must now load, home check included
         print(f"wrote the assembled home into {sidecar}")
@@ -51,21 +90,51 @@ def _loads(args: argparse.Namespace) -> int:
     return run_cli_loads(args)
 
 
+def _suite(args: argparse.Namespace) -> int:
+    from .harness.report import ensure_folder
+    from .harness.suite import format_suite_table, load_suite, run_suite, shipped_suite
+
+    path = args.file if args.file is not None else shipped_suite()
+    cases = load_suite(path)
+    if args.out is not None:
+        ensure_folder(args.out)  # fail on a bad --out before the solvers run
+
+    def progress(result) -> None:
+        if not args.quiet:
+            done = [c.name for c in cases].index(result.case.name) + 1
+            print(f"suite: {done}/{len(cases)} {result.case.name}: {'PASS' if result.passed else 'FAIL'}",
+                  file=sys.stderr, flush=True)
+
+    results = run_suite(cases, on_case=progress, out_dir=args.out)
+    print(f"suite {path}: {len(cases)} cases")
+    print(format_suite_table(results))
+    if args.out is not None:
+        print(f"reports in {args.out}")
+    return 0 if all(r.passed for r in results) else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="pkm-dyn",
         description="Dynamics of lower-mobility parallel manipulators: the screw-theory / virtual-work method "
                     "cross-checked against a Pinocchio closed-loop model.")
+    parser.add_argument("--version", action="version", version=f"pkm-dyn {_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("list", help="the shipped descriptions: name, f, mechanism and a one-line summary")
+    p.set_defaults(run=_list)
+    p = sub.add_parser("copy", help="write a shipped description's files (URDF, sidecar, README, data) into a folder for editing")
+    p.add_argument("name", help="a shipped description's name (pkm-dyn list)")
+    p.add_argument("folder", help="target folder (created; existing files are never overwritten)")
+    p.set_defaults(run=_copy)
     p = sub.add_parser("describe", help="load a description and print its limbs, joints, closures, bodies, mobility")
-    p.add_argument("spec", help="sidecar .yaml, or a .urdf with a same-stem sidecar beside it")
+    p.add_argument("spec", help=SPEC_HELP)
     p.set_defaults(run=_describe)
     p = sub.add_parser("assemble", help="close the loops from the sidecar's home after editing the geometry")
-    p.add_argument("spec", help="sidecar .yaml, or a .urdf with a same-stem sidecar beside it")
+    p.add_argument("spec", help=SPEC_HELP)
     p.add_argument("--write", action="store_true", help="write the assembled home into the sidecar (else print it)")
     p.set_defaults(run=_assemble)
     p = sub.add_parser("validate", help="run both solvers on the description's trajectory and report residuals")
-    p.add_argument("spec", nargs="?", default=None, help="sidecar or URDF (default: urdf/trimule/trimule.yaml; with --level paper, trimule_full.yaml)")
+    p.add_argument("spec", nargs="?", default=None, help=SPEC_HELP + " (default: trimule; with --level paper, trimule_full)")
     p.add_argument("--out", default="out/validation", help="report folder (default: out/validation)")
     p.add_argument("--duration", type=float, default=None, help="trajectory duration [s] (default: the sidecar's)")
     p.add_argument("--samples", type=int, default=None, help="number of samples (default: the sidecar's)")
@@ -77,12 +146,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(run=_validate)
     p = sub.add_parser("loads", help="design loads (actuators, motors, joint bearings, URDF limits) under the sidecar's "
                                      "payload and process wrench; runs the cross-check too (exit 1 if it fails)")
-    p.add_argument("spec", help="sidecar .yaml, or a .urdf with a same-stem sidecar beside it")
+    p.add_argument("spec", help=SPEC_HELP)
     p.add_argument("--out", default="out/loads", help="report folder (default: out/loads)")
     p.add_argument("--duration", type=float, default=None, help="trajectory duration [s] (default: the sidecar's)")
     p.add_argument("--samples", type=int, default=None, help="number of samples (default: the sidecar's)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=_loads)
+    p = sub.add_parser("suite", help="run every case of a suite file and summarise them in one table (exit 1 if any fails)")
+    p.add_argument("file", nargs="?", default=None, help="suite YAML (default: the shipped validation/suite.yaml)")
+    p.add_argument("--out", default=None, help="also write each case's report into OUT/<case>")
+    p.add_argument("--quiet", action="store_true", help="no per-case progress on stderr")
+    p.set_defaults(run=_suite)
     return parser
 
 

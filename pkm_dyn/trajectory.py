@@ -32,19 +32,43 @@ DEFAULT_SAMPLES = 1001
 
 @dataclass(frozen=True)
 class TaskSamples:
-    """Task trajectory sampled at ``time_s``; arrays of shape (N, f) [m, m/s, m/s^2]."""
+    """Task trajectory sampled at ``time_s`` [s], shape (N,); ``position``, ``velocity`` and
+    ``acceleration`` of the f task coordinates, shape (N, f) [m, m/s, m/s^2 for point
+    coordinates]. Build one from your own arrays for any motion; the solvers and
+    :func:`pkm_dyn.validate` take it as it is.
+
+    ``description`` says in a few words what the samples are and where they come from (a
+    report's assumptions quote it as the trajectory run).
+    """
 
     time_s: np.ndarray
     position: np.ndarray
     velocity: np.ndarray
     acceleration: np.ndarray
+    description: str = "user-supplied samples"
 
     def __post_init__(self) -> None:
+        for name in ("time_s", "position", "velocity", "acceleration"):
+            try:
+                value = np.asarray(getattr(self, name), dtype=float)
+            except (TypeError, ValueError) as err:
+                raise TrajectoryError(f"TaskSamples.{name} is not an array of numbers") from err
+            object.__setattr__(self, name, value)
+        if self.time_s.ndim != 1:
+            raise TrajectoryError(f"TaskSamples.time_s has shape {self.time_s.shape}, expected (N,)")
         n = self.time_s.shape[0]
+        f = self.position.shape[1] if self.position.ndim == 2 else -1
         for name in ("position", "velocity", "acceleration"):
             value = getattr(self, name)
-            if value.ndim != 2 or value.shape[0] != n:
-                raise TrajectoryError(f"TaskSamples.{name} has shape {value.shape}, expected ({n}, f)")
+            if value.ndim != 2 or value.shape != (n, f):
+                raise TrajectoryError(f"TaskSamples.{name} has shape {value.shape}, expected ({n}, f) like position")
+        for name in ("time_s", "position", "velocity", "acceleration"):
+            bad = np.flatnonzero(~np.all(np.isfinite(getattr(self, name)).reshape(n, -1), axis=1))
+            if bad.size:
+                raise TrajectoryError(f"TaskSamples.{name}: sample {bad[0]} is not finite")
+        if n > 1 and not np.all(np.diff(self.time_s) > 0.0):
+            k = int(np.flatnonzero(np.diff(self.time_s) <= 0.0)[0]) + 1
+            raise TrajectoryError(f"TaskSamples.time_s must increase: sample {k} (t = {self.time_s[k]:g} s) does not")
 
     @property
     def count(self) -> int:
@@ -85,6 +109,7 @@ class CycloidalLissajous:
         multiplier: m_k, shape (f,) (integers keep the path closed).
         phase_rad: phi_k, shape (f,) [rad].
         duration_s: T [s].
+        label: what the path is, for reports (default: the Lissajous parameters).
     """
 
     center: np.ndarray
@@ -92,6 +117,7 @@ class CycloidalLissajous:
     multiplier: np.ndarray
     phase_rad: np.ndarray
     duration_s: float
+    label: str = ""
 
     def __post_init__(self) -> None:
         arrays = {}
@@ -123,7 +149,19 @@ class CycloidalLissajous:
         position = self.center + self.amplitude * s
         velocity = am * c * dpsi[:, None]
         acceleration = am * (c * ddpsi[:, None] - self.multiplier * s * dpsi[:, None] ** 2)
-        return TaskSamples(time_s=t, position=position, velocity=velocity, acceleration=acceleration)
+        return TaskSamples(time_s=t, position=position, velocity=velocity, acceleration=acceleration,
+                           description=self.describe())
+
+    def describe(self) -> str:
+        """One line for reports: the path, its duration and the cycloidal motion rule."""
+        if self.label:
+            return f"{self.label} over {self.duration_s:g} s (cycloidal rest-to-rest psi(t))"
+        return (f"cycloidal Lissajous path over {self.duration_s:g} s: centre {_fmt(self.center)}, amplitude "
+                f"{_fmt(self.amplitude)}, multiplier {_fmt(self.multiplier)}, phase {_fmt(self.phase_rad)} rad")
+
+
+def _fmt(values: np.ndarray) -> str:
+    return "(" + ", ".join(f"{float(v):g}" for v in values) + ")"
 
 
 def circle(center: np.ndarray, radius_m: float, duration_s: float, axes: tuple[int, int] = (0, 1)) -> CycloidalLissajous:
@@ -140,7 +178,9 @@ def circle(center: np.ndarray, radius_m: float, duration_s: float, axes: tuple[i
     phase = np.zeros(f)
     amplitude[a] = amplitude[b] = radius_m
     phase[a], phase[b] = np.pi, np.pi / 2.0
-    return CycloidalLissajous(center=center, amplitude=amplitude, multiplier=np.ones(f), phase_rad=phase, duration_s=duration_s)
+    label = f"circle (Eq. 11) of radius {radius_m:g} m in task coordinates {a} and {b} about {_fmt(center)}"
+    return CycloidalLissajous(center=center, amplitude=amplitude, multiplier=np.ones(f), phase_rad=phase,
+                              duration_s=duration_s, label=label)
 
 
 TRAJECTORY_KEYS = {

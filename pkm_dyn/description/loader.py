@@ -15,6 +15,7 @@ import numpy as np
 import yaml
 
 from ..errors import DescriptionError, PkmDynError
+from .catalog import find_description, looks_like_name
 from .loads import ExternalLoads, parse_payload, parse_process_wrench, parse_transmissions
 from .model import Closure, Description, Joint, Limb, Link, TaskCoordinate, VirtualJoint
 from .transforms import rotation_log
@@ -36,8 +37,12 @@ VIRTUAL_TYPES = ("revolute", "prismatic")
 
 
 def resolve_spec(spec: str | Path) -> tuple[Path, Path]:
-    """Return (sidecar, urdf) for a sidecar path or a URDF path with a same-stem sidecar beside it."""
+    """Return (sidecar, urdf) for a sidecar path, a URDF path with a same-stem sidecar beside it,
+    or the name of a shipped description (``trimule``; ``pkm-dyn list`` shows them). A path that
+    exists wins over a name."""
     path = Path(spec)
+    if not path.exists() and looks_like_name(spec):
+        return find_description(str(spec)).sidecar, Path()
     if path.suffix.lower() == ".urdf":
         for suffix in (".yaml", ".yml"):
             sidecar = path.with_suffix(suffix)

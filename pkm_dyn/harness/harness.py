@@ -23,8 +23,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from pkm_dyn.description import Description, link_placements, load_description
-from pkm_dyn.errors import DescriptionError
-from pkm_dyn.trajectory import TaskSamples, description_samples
+from pkm_dyn.errors import DescriptionError, PkmDynError, TrajectoryError
+from pkm_dyn.trajectory import DEFAULT_SAMPLES, TaskSamples, TaskTrajectory, description_samples, sample_trajectory
 
 from .compare import Comparison, compare, format_table
 from .compare_reactions import ReactionComparison, compare_reactions, format_reaction_table
@@ -50,17 +50,17 @@ EXACT_THRESHOLD_REL = 1e-8
 #: which neglected term takes how much of it.
 PAPER_THRESHOLD_REL = 5e-2
 
-REPO = Path(__file__).resolve().parent.parent.parent
-DEFAULT_SPECS = {"exact": Path("urdf/trimule/trimule.yaml"), "paper": Path("urdf/trimule/trimule_full.yaml")}
+#: The description each level runs when none is given: shipped descriptions by name
+#: (``pkm-dyn list``), found inside the installed package wherever pkm-dyn runs.
+DEFAULT_SPECS = {"exact": "trimule", "paper": "trimule_full"}
 THRESHOLDS = {"exact": EXACT_THRESHOLD_REL, "paper": PAPER_THRESHOLD_REL}
 
 
-def default_spec(level: str) -> Path:
-    relative = DEFAULT_SPECS[level]
-    for candidate in (Path.cwd() / relative, REPO / relative):
-        if candidate.exists():
-            return candidate
-    return Path.cwd() / relative
+def default_spec(level: str) -> str:
+    """The name of the shipped description ``level`` runs by default."""
+    if level not in DEFAULT_SPECS:
+        raise PkmDynError(f"unknown level {level!r} (use 'exact' or 'paper')")
+    return DEFAULT_SPECS[level]
 
 
 @dataclass(frozen=True)
@@ -95,9 +95,9 @@ class ValidationRun:
     def assumptions(self) -> list[str]:
         """The modelling assumptions to state wherever results are shown."""
         lines = list(self.description.notes)
-        spec = self.description.trajectory
-        lines.append(f"trajectory as run: {spec.get('type', 'custom')} over {self.samples.time_s[-1] - self.samples.time_s[0]:g} s, "
-                     f"{self.samples.count} samples (the sidecar's default: {spec.get('duration_s', 2.0):g} s)")
+        t = self.samples.time_s
+        lines.append(f"trajectory as run: {self.samples.description}; {self.samples.count} samples, "
+                     f"t = {t[0]:g} to {t[-1]:g} s")
         if self.level == "paper":
             lines.append("screw solver under the paper's simplifications: S-joint bodies massless, lead-screw/rotor "
                          "inertia neglected, active-limb inertias diagonal; the Pinocchio reference keeps them all")
@@ -114,26 +114,75 @@ def mechanism_length_m(description: Description) -> float:
     return size if size > 0.0 else 1.0
 
 
+def _as_description(spec: str | Path | Description) -> Description:
+    return spec if isinstance(spec, Description) else load_description(spec)
+
+
+def task_samples(description: Description, trajectory: TaskSamples | TaskTrajectory | None = None, *,
+                 duration_s: float | None = None, samples: int | None = None) -> TaskSamples:
+    """The samples a validation runs: ``trajectory`` as given (TaskSamples), a trajectory object
+    sampled at ``samples`` evenly spaced times (default the sidecar's count), or, for None, the
+    description's own trajectory (``duration_s`` and ``samples`` override the sidecar's).
+    Raises :class:`TrajectoryError` when the samples do not have one column per task coordinate."""
+    if trajectory is None:
+        task = description_samples(description, duration_s=duration_s, samples=samples)
+    elif isinstance(trajectory, TaskSamples):
+        if duration_s is not None or samples is not None:
+            raise TrajectoryError("duration_s and samples apply to a trajectory to sample, not to given TaskSamples")
+        task = trajectory
+    elif isinstance(trajectory, TaskTrajectory):
+        if duration_s is not None:
+            raise TrajectoryError("duration_s applies to the description's own trajectory; build yours with the duration you want")
+        count = samples if samples is not None else (description.trajectory or {}).get("samples", DEFAULT_SAMPLES)
+        task = sample_trajectory(trajectory, count)
+    else:
+        raise TrajectoryError(f"trajectory must be TaskSamples, a trajectory with evaluate(time_s), or None; "
+                              f"got {type(trajectory).__name__}")
+    if task.position.shape[1] != description.dof:
+        raise TrajectoryError(f"the trajectory has {task.position.shape[1]} task coordinates; {description.name} has "
+                              f"{description.dof} ({', '.join(t.name for t in description.task_coordinates)})")
+    return task
+
+
 def run_validation(
-    spec: str | Path | None = None,
+    description: str | Path | Description | None = None,
+    trajectory: TaskSamples | TaskTrajectory | None = None,
     *,
     level: str = "exact",
     duration_s: float | None = None,
     samples: int | None = None,
-    screw_spec: str | Path | None = None,
+    screw_spec: str | Path | Description | None = None,
+    threshold_rel: float | None = None,
     show_progress: bool = True,
 ) -> ValidationRun:
-    """Solve ``spec``'s trajectory with both solvers and compare them.
+    """Solve a trajectory with both solvers and compare them channel by channel.
 
-    ``screw_spec``: a different description for the screw solver (a perturbed or simplified model
-    with the same joints); by default both read ``spec``.
+    Args:
+        description: a :class:`Description`, a sidecar or URDF path, or a shipped description's name
+            (default: ``trimule``, at the paper level ``trimule_full``).
+        trajectory: the motion to run: any :class:`TaskSamples` (your own arrays), a trajectory
+            object with ``duration_s`` and ``evaluate(time_s)``, or None for the description's own.
+        level: ``"exact"`` (same data both sides, round-off agreement) or ``"paper"`` (the screw
+            solver under the paper's simplifications, with the ablation).
+        duration_s, samples: override the sidecar trajectory's duration [s] and sample count
+            (``samples`` also sets the count of a trajectory object).
+        screw_spec: a different description for the screw solver (a perturbed or simplified model
+            with the same joints); by default both read ``description``.
+        threshold_rel: pass bound on every channel's max |residual| / peak (default the level's:
+            ``EXACT_THRESHOLD_REL`` or ``PAPER_THRESHOLD_REL``).
+        show_progress: draw a progress bar on stderr for long runs.
+
+    Returns the :class:`ValidationRun` (``.passed``, ``.comparison``, ``.reference``,
+    ``.candidate``); :func:`pkm_dyn.write_report` writes its report folder.
     """
     from pkm_dyn import pinocchio_model, screw
 
     if level not in THRESHOLDS:
-        raise DescriptionError(str(spec), f"unknown level {level!r} (use 'exact' or 'paper')")
-    description = load_description(spec if spec is not None else default_spec(level))
-    screw_description = load_description(screw_spec) if screw_spec is not None else description
+        raise PkmDynError(f"unknown level {level!r} (use 'exact' or 'paper')")
+    if threshold_rel is not None and not (np.isfinite(threshold_rel) and threshold_rel > 0.0):
+        raise PkmDynError(f"threshold_rel must be a positive number, got {threshold_rel!r}")
+    description = _as_description(description if description is not None else default_spec(level))
+    screw_description = _as_description(screw_spec) if screw_spec is not None else description
     # builds the closed-loop model once; refuses a description whose actuators do not match its
     # mobility (nv - rank of the closure Jacobian at home) with a DescriptionError
     closed_loop = pinocchio_model.build_closed_loop_model(description)
@@ -141,7 +190,7 @@ def run_validation(
         vj.name for _, vj in screw_description.virtual_joints
     ] != [vj.name for _, vj in description.virtual_joints]:
         raise DescriptionError(screw_description.sidecar_path, "its actuated and virtual joints differ from the reference description's")
-    task = description_samples(description, duration_s=duration_s, samples=samples)
+    task = task_samples(description, trajectory, duration_s=duration_s, samples=samples)
     timings: dict[str, float] = {}
     start = time.perf_counter()
     reference = pinocchio_model.solve(closed_loop, task, progress=ProgressBar("pinocchio model", enabled=show_progress))
@@ -151,7 +200,7 @@ def run_validation(
     candidate = screw.solve(screw_description, task, assumptions=assumptions,
                             progress=ProgressBar("screw-theory solver", enabled=show_progress))
     timings["screw_s"] = time.perf_counter() - start
-    threshold = THRESHOLDS[level]
+    threshold = THRESHOLDS[level] if threshold_rel is None else float(threshold_rel)
     indeterminate = tuple(reference.indeterminate_constraints)
     length_m = mechanism_length_m(description)
     comparison = compare(reference.forces, candidate.forces, threshold, indeterminate, length_m)
@@ -173,6 +222,10 @@ def run_validation(
     return ValidationRun(level=level, description=description, screw_description=screw_description, samples=task,
                          reference=reference, candidate=candidate, comparison=comparison, ablation=tuple(ablation),
                          timings_s=timings, reactions=reactions)
+
+
+#: The public name (``pkm_dyn.validate``).
+validate = run_validation
 
 
 def _flags(assumptions: object) -> dict[str, bool]:

@@ -1,0 +1,19 @@
+# The validation suite: every case `pkm-dyn suite` runs (`pkm-dyn suite FILE` runs another file).
+# Keys of a case: description (a shipped name, or a path relative to this file), level (exact or
+# paper), samples, threshold (every channel's max |residual| / peak must stay below it), and
+# optional duration_s and name. pkm_dyn/harness/suite.py reads it.
+cases:
+  # exact level: both solvers read the same description and agree to round-off; 1e-8 is
+  # EXACT_THRESHOLD_REL (pkm_dyn/harness/harness.py says why that bound)
+  - {description: trimule, level: exact, samples: 201, threshold: 1.0e-8}
+  - {description: trimule_shared_frame, level: exact, samples: 201, threshold: 1.0e-8}
+  - {description: trimule_full, level: exact, samples: 201, threshold: 1.0e-8}
+  - {description: tricept, level: exact, samples: 201, threshold: 1.0e-8}
+  - {description: three_rps, level: exact, samples: 201, threshold: 1.0e-8}
+  - {description: stewart, level: exact, samples: 201, threshold: 1.0e-8}
+  - {description: exechon, level: exact, samples: 201, threshold: 1.0e-8}
+  # paper level on the full TriMule: the paper's simplifications cost 10.3 % of F_a1's peak on
+  # this fast circle (README, "The paper-style study"), more than the level's 5 % bound; this case
+  # holds that share below 12 %, so a change in either solver's handling of the S-joint bodies,
+  # the screw drives or the products of inertia shows here
+  - {description: trimule_full, level: paper, samples: 201, threshold: 0.12}
