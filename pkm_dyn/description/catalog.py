@@ -107,7 +107,8 @@ def find_description(name: str) -> CatalogEntry:
     """The shipped description ``name``, or a :class:`DescriptionError` listing the names."""
     entries = shipped_descriptions()
     if name not in entries:
-        raise DescriptionError(name, f"no such file, and not a shipped description (names: {', '.join(entries)})")
+        known = f"names: {', '.join(entries)}" if entries else f"none are installed in {descriptions_root()}"
+        raise DescriptionError(name, f"no such file, and not a shipped description ({known})")
     return entries[name]
 
 
