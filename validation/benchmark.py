@@ -1,7 +1,8 @@
 """Benchmark: wall time per sample of each solver and of the whole ``validate`` run.
 
-Run ``python validation/benchmark.py`` from the repository
-root. Prints figures; asserts nothing (speed is measured here, not in timed tests).
+Run ``python validation/benchmark.py`` from the repository root, or ``python -m
+pkm_dyn.validation_suite.benchmark`` in an installed copy. Prints figures; asserts nothing (speed
+is measured here, not in timed tests).
 """
 from __future__ import annotations
 
