@@ -131,14 +131,14 @@ def description_files(name: str) -> tuple[CatalogEntry, list[Path]]:
     folder = entry.sidecar.parent
     if not entry.urdf.resolve().is_relative_to(folder.resolve()):
         raise DescriptionError(str(entry.sidecar), f"its URDF {entry.urdf} lies outside its folder; copy it by hand")
-    others = {e.sidecar.resolve() for e in shipped_descriptions().values() if e.name != name}
-    others |= {e.urdf.resolve() for e in shipped_descriptions().values() if e.name != name}
     mine = {entry.sidecar.resolve(), entry.urdf.resolve()}
+    others = {path.resolve() for other in shipped_descriptions().values() if other.name != name
+              for path in (other.sidecar, other.urdf)} - mine
     files = []
     for path in sorted(folder.rglob("*")):
         if not path.is_file() or "__pycache__" in path.parts or path.suffix in (".py", ".pyc"):
             continue
-        if path.resolve() in others and path.resolve() not in mine:
+        if path.resolve() in others:
             continue
         files.append(path.relative_to(folder))
     return entry, files
