@@ -76,7 +76,7 @@ def test_the_wheel_carries_the_descriptions_and_no_validation_module(installed: 
     assert not any(r.startswith("yourdfpy") and "extra" not in r for r in requires), "yourdfpy is a run-time dependency again"
 
 
-def test_the_installed_cli_validates_and_runs_the_suite_from_an_empty_folder(installed: tuple[Path, Path], tmp_path: Path) -> None:
+def test_the_installed_cli_validates_and_runs_the_walkthrough_from_an_empty_folder(installed: tuple[Path, Path], tmp_path: Path) -> None:
     _, bin_dir = installed
     work = tmp_path / "empty"
     work.mkdir()
@@ -94,17 +94,17 @@ def test_the_installed_cli_validates_and_runs_the_suite_from_an_empty_folder(ins
     assert done.returncode == 0, done.stderr
     doc = json.loads((out / "residuals.json").read_text())
     assert doc["passed"] and doc["samples"] == 51 and "site-packages" in doc["description"]
-    suite = run("pkm-dyn", "suite")
-    assert suite.returncode == 0, suite.stdout + suite.stderr
-    cases = len(load_suite(REPO / "validation" / "suite.yaml"))
-    assert f"{cases} of {cases} cases pass" in suite.stdout
     # the package runs without yourdfpy, and installs no module named validation
     probe = run("python", "-c", "import importlib.util as u; print(u.find_spec('yourdfpy'), u.find_spec('validation'))")
     assert probe.stdout.strip() == "None None", probe.stdout + probe.stderr
     # the README's walk-through, command by command, in this installed copy
     commands = walkthrough_commands((REPO / "README.md").read_text())
     assert any(c.startswith("pkm-dyn copy ") for c in commands) and any(c.startswith("pkm-dyn validate mine/") for c in commands)
+    printed = {}
     for command in commands:
         step = run(*command.split())
-        assert step.returncode == 0, f"{command}: {step.stderr}"
+        assert step.returncode == 0, f"{command}: {step.stdout + step.stderr}"
+        printed[command] = step.stdout
+    cases = len(load_suite(REPO / "validation" / "suite.yaml"))
+    assert f"{cases} of {cases} cases pass" in printed["pkm-dyn suite"]  # the shipped suite, found in the package
     assert (work / "mine" / "trimule.yaml").is_file() and json.loads((work / "out" / "mine" / "residuals.json").read_text())["passed"]
