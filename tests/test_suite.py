@@ -62,6 +62,8 @@ def test_a_failing_case_fails_the_suite(tmp_path: Path, capsys: pytest.CaptureFi
     ("cases:\n  - {description: trimule, level: exact, samples: 11.5, threshold: 1.0e-8}\n", "cases[0].samples: 11.5 is not an integer"),
     ("cases:\n  - {description: trimule, level: exact, samples: 11, threshold: 1.0e-8}\n"
      "  - {description: trimule, level: exact, samples: 21, threshold: 1.0e-8}\n", "cases[1]: case name 'trimule' is used twice"),
+    ("cases:\n  - {description: trimule, level: exact, samples: 11, threshold: 1.0e-8, groups: [torques]}\n",
+     "cases[0].groups: ['torques'] is not a non-empty list of ['forces', 'reactions']"),
     ("cases:\n  - {description: trimul, level: exact, samples: 11, threshold: 1.0e-8}\n", "trimul: no such file, and not a shipped"),
 ])
 def test_a_bad_suite_file_gets_one_line(text: str, fragment: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -8,6 +8,7 @@ cases:
   - {description: trimule, level: exact, samples: 201, threshold: 1.0e-8}
   - {description: trimule_shared_frame, level: exact, samples: 201, threshold: 1.0e-8}
   - {description: trimule_full, level: exact, samples: 201, threshold: 1.0e-8}
+  - {description: trimule_loaded, level: exact, samples: 201, threshold: 1.0e-8}
   - {description: tricept, level: exact, samples: 201, threshold: 1.0e-8}
   - {description: three_rps, level: exact, samples: 201, threshold: 1.0e-8}
   - {description: stewart, level: exact, samples: 201, threshold: 1.0e-8}
@@ -15,5 +16,7 @@ cases:
   # paper level on the full TriMule: the paper's simplifications cost 10.3 % of F_a1's peak on
   # this fast circle (README, "The paper-style study"), more than the level's 5 % bound; this case
   # holds that share below 12 %, so a change in either solver's handling of the S-joint bodies,
-  # the screw drives or the products of inertia shows here
-  - {description: trimule_full, level: paper, samples: 201, threshold: 0.12}
+  # the screw drives or the products of inertia shows here. Only the forces decide: the
+  # simplified model drops the S-joint bodies, so the reactions at those joints differ by up to
+  # their whole (small) moment peaks; the exact-level cases above compare every reaction.
+  - {description: trimule_full, level: paper, samples: 201, threshold: 0.12, groups: [forces]}

@@ -8,8 +8,10 @@ The shipped suite is ``validation/suite.yaml`` of the repository, installed as p
 - ``level``: ``exact`` or ``paper``;
 - ``samples``: sample count of the description's own trajectory (at least 2);
 - ``threshold``: the pass bound on every channel's max |residual| / peak [-];
-- optional ``duration_s`` [s] (default the sidecar's) and ``name`` (default ``description``, or
-  ``description (level)`` when the level is not exact).
+- optional ``duration_s`` [s] (default the sidecar's), ``name`` (default ``description``, or
+  ``description (level)`` when the level is not exact), and ``groups``: which compared groups
+  decide the verdict, ``[forces, reactions]`` by default (``forces``: F_a and F_c;
+  ``reactions``: the joint reactions, where both solvers give them).
 """
 from __future__ import annotations
 
@@ -25,7 +27,8 @@ from pkm_dyn.errors import PkmDynError
 from .harness import THRESHOLDS, ValidationRun, run_validation
 
 PACKAGE = "pkm_dyn.validation_suite"
-CASE_KEYS = {"name", "description", "level", "samples", "threshold", "duration_s"}
+CASE_KEYS = {"name", "description", "level", "samples", "threshold", "duration_s", "groups"}
+GROUPS = ("forces", "reactions")
 REQUIRED_CASE_KEYS = ("description", "level", "samples", "threshold")
 
 
@@ -47,6 +50,7 @@ class SuiteCase:
     samples: int
     threshold: float
     duration_s: float | None = None
+    groups: tuple[str, ...] = GROUPS
 
 
 @dataclass(frozen=True)
@@ -58,7 +62,10 @@ class CaseResult:
 
     @property
     def passed(self) -> bool:
-        return self.run.passed
+        """The verdict on the case's groups only."""
+        forces = self.run.comparison.passed if "forces" in self.case.groups else True
+        reactions = self.run.reactions is None or "reactions" not in self.case.groups or self.run.reactions.passed
+        return forces and reactions
 
 
 def _number(source: str, where: str, value: object, integer: bool = False) -> float:
@@ -102,6 +109,9 @@ def load_suite(path: str | Path) -> tuple[SuiteCase, ...]:
         duration = item.get("duration_s")
         if duration is not None:
             duration = _number(source, f"{where}.duration_s", duration)
+        groups = item.get("groups", list(GROUPS))
+        if not isinstance(groups, list) or not groups or not set(groups) <= set(GROUPS):
+            raise PkmDynError(f"{source}: {where}.groups: {groups!r} is not a non-empty list of {list(GROUPS)}")
         spec = str(item["description"])
         beside = path.parent / spec
         spec = str(beside) if beside.exists() else spec
@@ -109,7 +119,8 @@ def load_suite(path: str | Path) -> tuple[SuiteCase, ...]:
         if name in {c.name for c in cases}:
             raise PkmDynError(f"{source}: {where}: case name {name!r} is used twice (give one a 'name')")
         cases.append(SuiteCase(name=name, description=spec, level=str(level), samples=int(samples),
-                               threshold=threshold, duration_s=duration))
+                               threshold=threshold, duration_s=duration,
+                               groups=tuple(g for g in GROUPS if g in groups)))
     return tuple(cases)
 
 
@@ -137,19 +148,31 @@ def _folder_name(case_name: str) -> str:
     return "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in case_name).strip("_")
 
 
+def _worst(run: ValidationRun, groups: tuple[str, ...]) -> tuple[str, str]:
+    """The worst compared channel over the case's groups (forces, joint reactions) and its
+    max |residual| / peak, as table cells."""
+    candidates = []
+    if "forces" in groups:
+        candidates += [(c.max_rel, f"{c.channel} {c.name}") for c in run.comparison.channels if c.compared]
+    if run.reactions is not None and "reactions" in groups:
+        if not run.reactions.flags_agree:
+            return "reaction flags differ", f"{'-':>13}"
+        candidates += [(j.max_rel, f"reaction {j.joint}") for j in run.reactions.joints if j.compared]
+    if not candidates:
+        return "(none compared)", f"{'-':>13}"
+    value, label = max(candidates, key=lambda item: item[0])
+    return label[:16], f"{value:13.3e}"
+
+
 def format_suite_table(results: list[CaseResult]) -> str:
-    """One row per case: case, level, samples, worst channel, max|res|/peak, threshold, PASS/FAIL."""
+    """One row per case: case, level, samples, worst channel (the actuation and constraint forces
+    and, where both solvers give them, the joint reactions), its max|res|/peak, threshold, PASS/FAIL."""
     width = max([len("case")] + [len(r.case.name) for r in results])
     header = (f"{'case':<{width}} {'level':<5} {'samples':>7} {'worst channel':<16} {'max|res|/peak':>13} "
               f"{'threshold':>9} {'verdict':>7}")
     rows = [header, "-" * len(header)]
     for r in results:
-        compared = [c for c in r.run.comparison.channels if c.compared]
-        if compared:
-            worst = r.run.comparison.worst
-            channel, value = f"{worst.channel} {worst.name}"[:16], f"{worst.max_rel:13.3e}"
-        else:
-            channel, value = "(none compared)", f"{'-':>13}"
+        channel, value = _worst(r.run, r.case.groups)
         rows.append(f"{r.case.name:<{width}} {r.case.level:<5} {r.run.samples.count:>7d} {channel:<16} {value} "
                     f"{r.case.threshold:>9.3g} {'PASS' if r.passed else 'FAIL':>7}")
     passed = sum(r.passed for r in results)
