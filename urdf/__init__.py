@@ -1,2 +1,2 @@
 """The shipped mechanism descriptions (URDF + sidecar + README per folder), installed as
-``pkm_dyn.descriptions`` and found by name with :func:`pkm_dyn.catalog.find_description`."""
+``pkm_dyn.descriptions`` and found by name with :func:`pkm_dyn.description.catalog.find_description`."""
