@@ -1,4 +1,4 @@
-"""The ``pkm-dyn`` command line: ``describe``, ``assemble``, ``validate`` and ``loads``.
+"""The ``pkm-dyn`` command line: ``describe``, ``assemble``, ``init``, ``validate`` and ``loads``.
 
 ``main(argv)`` is testable in-process. Exit status: 0 success, 1 a validation channel failed
 (for ``loads``: its cross-check), 2 bad input (one-line message on stderr, no traceback).
@@ -39,6 +39,15 @@ def _assemble(args: argparse.Namespace) -> int:
     return 0
 
 
+def _init(args: argparse.Namespace) -> int:
+    from .description.skeleton import write_skeleton
+
+    target = write_skeleton(args.urdf, args.out)
+    print(f"wrote the sidecar skeleton {target}: replace its <FILL ...> placeholders (its comments list the "
+          f"URDF's joints and frames), then run `pkm-dyn assemble {target} --write`")
+    return 0
+
+
 def _validate(args: argparse.Namespace) -> int:
     from pkm_dyn.harness.harness import run_cli_validation
 
@@ -64,6 +73,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("spec", help="sidecar .yaml, or a .urdf with a same-stem sidecar beside it")
     p.add_argument("--write", action="store_true", help="write the assembled home into the sidecar (else print it)")
     p.set_defaults(run=_assemble)
+    p = sub.add_parser("init", help="write a commented sidecar skeleton for a URDF (or xacro) file")
+    p.add_argument("urdf", help="the robot's .urdf, .xacro or .urdf.xacro file")
+    p.add_argument("--out", default=None, help="the sidecar to write (default: ROBOT.yaml beside the URDF; never overwritten)")
+    p.set_defaults(run=_init)
     p = sub.add_parser("validate", help="run both solvers on the description's trajectory and report residuals")
     p.add_argument("spec", nargs="?", default=None, help="sidecar or URDF (default: urdf/trimule/trimule.yaml; with --level paper, trimule_full.yaml)")
     p.add_argument("--out", default="out/validation", help="report folder (default: out/validation)")

@@ -27,7 +27,7 @@ CASES = {
                   "joint 'R2': axis has zero length"),
     "negative mass": ("trimule.urdf", '<mass value="14.329"/>', '<mass value="-14.329"/>',
                       "link 'sleeve': mass -14.329 kg is negative"),
-    "inertia not positive definite": ("trimule.urdf", 'ixx="0.126"', 'ixx="-0.126"', "link 'sleeve': inertia tensor is not positive definite"),
+    "inertia not positive definite": ("trimule.urdf", 'ixx="0.126"', 'ixx="-0.126"', "link 'sleeve': inertia tensor is not positive semi-definite"),
     "triangle inequality": ("trimule.urdf", 'izz="0.115"', 'izz="0.5"', "link 'sleeve': principal moments"),
     "home does not close": ("trimule.yaml", "  L2_P: 0.8305118903423359", "  L2_P: 0.85",
                             "home configuration does not close closure 'S2'"),

@@ -19,7 +19,9 @@ from .loads import ExternalLoads, parse_payload, parse_process_wrench, parse_tra
 from .model import Closure, Description, Joint, Limb, Link, TaskCoordinate, VirtualJoint
 from .transforms import rotation_log
 from .tree import depth_first_joints, link_placements, path_joints
+from .skeleton import check_no_placeholder
 from .urdf_reader import read_urdf
+from .xacro import is_xacro, robot_stem, urdf_text
 
 #: Home closure tolerance of the loader's check [m, rad]. Loose on purpose: it catches a home
 #: configuration that is wrong, not one rounded to printed digits; the solvers refine it.
@@ -36,17 +38,31 @@ VIRTUAL_TYPES = ("revolute", "prismatic")
 
 
 def resolve_spec(spec: str | Path) -> tuple[Path, Path]:
-    """Return (sidecar, urdf) for a sidecar path or a URDF path with a same-stem sidecar beside it."""
+    """Return (sidecar, urdf) for a sidecar path, or for a URDF or xacro path with a same-stem
+    sidecar beside it (``robot.yaml`` for ``robot.urdf``, ``robot.xacro``, ``robot.urdf.xacro``)."""
     path = Path(spec)
-    if path.suffix.lower() == ".urdf":
+    if path.suffix.lower() == ".urdf" or is_xacro(path):
+        stem = robot_stem(path)
         for suffix in (".yaml", ".yml"):
-            sidecar = path.with_suffix(suffix)
+            sidecar = path.with_name(stem + suffix)
             if sidecar.exists():
                 return sidecar, path
-        raise DescriptionError(str(path), f"no sidecar {path.with_suffix('.yaml').name} beside this URDF")
+        raise DescriptionError(str(path), _no_sidecar(path, stem + ".yaml"))
     if not path.exists():
         raise DescriptionError(str(path), "description file not found")
     return path, Path()
+
+
+def _no_sidecar(urdf: Path, sidecar_name: str) -> str:
+    """Why a URDF alone is not a description, saying what the URDF is (it is read first: a
+    broken URDF gets its own error)."""
+    from .skeleton import outline
+
+    robot, links, joints = read_urdf(urdf, urdf_text(urdf))
+    what = outline(robot, links, joints).what_it_is()
+    return (f"no sidecar {sidecar_name} beside this URDF, which is {what}; pkm-dyn describes parallel "
+            f"mechanisms, whose closures, actuators and task coordinates a sidecar states "
+            f"(`pkm-dyn init {urdf}` writes a skeleton to fill in)")
 
 
 def _vector(source: str, value: Any, size: int, what: str) -> np.ndarray:
@@ -95,6 +111,7 @@ def _read_sidecar(path: Path) -> dict:
         raise DescriptionError(source, f"malformed YAML: {err}") from err
     if not isinstance(data, Mapping):
         raise DescriptionError(source, "the sidecar must be a YAML mapping")
+    check_no_placeholder(source, data)  # a `pkm-dyn init` skeleton not filled in: say so first
     unknown = sorted(set(data) - SIDECAR_KEYS)
     if unknown:
         raise DescriptionError(source, f"unknown sidecar key(s) {unknown}; known keys: {sorted(SIDECAR_KEYS)}")
@@ -115,7 +132,8 @@ def load_description(spec: str | Path, *, check_home: bool = True) -> Descriptio
         urdf_path = (sidecar_path.parent / str(data["urdf"])).resolve()
     elif urdf_path == Path():
         urdf_path = sidecar_path.with_suffix(".urdf")
-    robot_name, links, joints = read_urdf(urdf_path)
+    text = urdf_text(urdf_path)  # a xacro file compiled: both solvers read this text
+    robot_name, links, joints = read_urdf(urdf_path, text)
     uf = str(urdf_path)
 
     base = str(data.get("base_link") or next(n for n in links if n not in {j.child for j in joints.values()}))
@@ -393,6 +411,7 @@ def load_description(spec: str | Path, *, check_home: bool = True) -> Descriptio
         notes=notes,
         loads=loads,
         transmission=transmission,
+        urdf_text=text,
     )
 
 

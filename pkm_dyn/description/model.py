@@ -68,8 +68,10 @@ class Joint:
             link frame, 4x4.
         axis: unit axis in the joint (child) frame; zeros for a fixed joint.
         lower, upper: position limits [rad or m], None when the URDF gives none.
-        effort, velocity: the URDF ``<limit>``'s effort [N or N m] and velocity [m/s or rad/s]
-            limits, None when the URDF gives none.
+        effort: the URDF ``<limit effort>``, the largest actuator force or torque the joint
+            may exert [N or N m]; None when the URDF gives no ``<limit>``.
+        velocity: the URDF ``<limit velocity>``, the largest joint speed [m/s or rad/s];
+            None when the URDF gives no ``<limit>``.
     """
 
     name: str
@@ -188,7 +190,9 @@ class Description:
 
     Attributes:
         name: human-readable mechanism name.
-        urdf_path, sidecar_path: the files it came from.
+        urdf_path, sidecar_path: the files it came from (``urdf_path`` may be a xacro file).
+        urdf_text: the URDF XML that was read (a xacro file's compiled output): both solvers'
+            models are built from this text, never by re-reading ``urdf_path``.
         base_link: root link of the URDF tree (fixed to the ground, frame K).
         links, joints: every URDF link and joint by name; ``joint_order`` lists the moving joints
             depth-first from the base (the order of ``home`` vectors; not Pinocchio's order,
@@ -230,6 +234,7 @@ class Description:
     notes: tuple[str, ...] = ()
     loads: ExternalLoads = NO_LOADS
     transmission: dict[str, Transmission] = field(default_factory=dict)
+    urdf_text: str = field(default="", repr=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "gravity_m_s2", _frozen_array(self.gravity_m_s2, (3,)))

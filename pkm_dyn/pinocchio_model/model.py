@@ -241,7 +241,12 @@ def _labels(model: pin.Model, joint_names: tuple[str, ...], joint_ids: dict[str,
 
 def _build_tree(description: Description, use_armature: bool) -> tuple[pin.Model, dict[str, int], tuple[str, ...]]:
     try:
-        model = pin.buildModelFromUrdf(description.urdf_path)
+        # The text the description's reader parsed (a xacro file's compiled output): both
+        # solvers read the same URDF, never a file re-read after loading.
+        if description.urdf_text:
+            model = pin.buildModelFromXML(description.urdf_text)
+        else:
+            model = pin.buildModelFromUrdf(description.urdf_path)
     except (RuntimeError, ValueError) as err:
         raise DescriptionError(description.urdf_path, f"Pinocchio cannot read this URDF: {err}") from err
     joint_names = tuple(str(model.names[j]) for j in range(1, model.njoints))
