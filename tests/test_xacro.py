@@ -106,3 +106,13 @@ def test_a_missing_xacro_file(tmp_path: Path) -> None:
         "urdf: nothing.urdf.xacro\nplatform: {}\nactuated_joints: []\nclosures: []\nlimbs: []\ntask_coordinates: []\nhome: {}\n")
     with pytest.raises(DescriptionError, match="nothing.urdf.xacro: xacro file not found"):
         load_description(tmp_path / "robot.yaml")
+
+
+def test_what_xacro_prints_becomes_one_warning_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "w.urdf.xacro"
+    path.write_text(f'<robot name="w" {XACRO_NS}><xacro:property name="pi" value="3.14"/><link name="a"/><link name="b"/>'
+                    '<joint name="j" type="continuous"><parent link="a"/><child link="b"/></joint></robot>')
+    assert main(["init", str(path)]) == 0
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith(f"pkm-dyn: warning: {path}: xacro: ") and "redefining global symbol: pi" in err, err
+    assert (tmp_path / "w.yaml").exists()
