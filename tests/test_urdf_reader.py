@@ -167,6 +167,7 @@ REFUSED = {
     "mass absurd": ('<mass value="14.329"/>', '<mass value="1.4e7"/>', "link 'sleeve' <inertial> <mass value: '1.4e7' exceeds the bound |value| <= 1e+06 kg"),
     "mass overflowing": ('<mass value="14.329"/>', '<mass value="1e999"/>', "link 'sleeve' <inertial> <mass value: '1e999' overflows a double"),
     "mass with digit separators": ('<mass value="14.329"/>', '<mass value="14_329"/>', "'14_329' is not a finite decimal number"),
+    "inertia entry missing": ('ixx="0.126" ixy="0.0" ixz="0.0"', 'ixx="0.126" ixz="0.0"', "link 'sleeve' <inertial> <inertia>: no ixy attribute"),
     "inertia absurd": ('ixx="0.126"', 'ixx="1e13"', "link 'sleeve' <inertial> <inertia ixx: '1e13' exceeds the bound |value| <= 1e+12 kg m^2"),
 }
 

@@ -162,10 +162,13 @@ def _inertial_values(source: str, link_name: str, element: ET.Element) -> tuple[
     inertia_el = element.find("inertia")
     if inertia_el is None:
         raise DescriptionError(source, f"{what}: no <inertia>")
-    values = {
-        key: _one(source, inertia_el, key, f"{what} <inertia", MAX_INERTIA_KG_M2, "kg m^2") if key in inertia_el.attrib else 0.0
-        for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
-    }
+    values = {}
+    for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"):
+        if key not in inertia_el.attrib:
+            raise DescriptionError(
+                source, f"{what} <inertia>: no {key} attribute (URDF requires all six; urdfdom, and Pinocchio with it, "
+                "would silently drop the whole tensor)")
+        values[key] = _one(source, inertia_el, key, f"{what} <inertia", MAX_INERTIA_KG_M2, "kg m^2")
     inertia_C = np.array(
         [
             [values["ixx"], values["ixy"], values["ixz"]],
