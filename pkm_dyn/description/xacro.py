@@ -14,12 +14,16 @@ trust, as with ``xacro`` itself.
 """
 from __future__ import annotations
 
+import contextlib
+import io
 import re
+import sys
 from pathlib import Path
 
 from ..errors import DescriptionError
 
 XACRO_SUFFIX = ".xacro"
+_ANSI = re.compile(r"\x1b\[[0-9;]*m")
 #: The encoding an XML declaration names (``<?xml version="1.0" encoding="..."?>``); UTF-8 otherwise.
 _DECLARED_ENCODING = re.compile(rb"""(?:\xef\xbb\xbf)?\s*<\?xml[^>]*?encoding\s*=\s*["']([A-Za-z0-9._-]+)["']""")
 
@@ -39,19 +43,38 @@ def robot_stem(path: str | Path) -> str:
 
 
 def compile_xacro(path: str | Path) -> str:
-    """Compile a xacro file into URDF XML text. Raises :class:`DescriptionError` (one line)."""
+    """Compile a xacro file into URDF XML text. Raises :class:`DescriptionError` (one line).
+
+    What xacro itself prints (warnings such as "redefining global symbol", the file stack of an
+    error) is gathered: on success it is repeated as one ``pkm-dyn: warning:`` line on stderr, on
+    failure it is appended to the error line.
+    """
     source = str(path)
     file = Path(path)
     if not file.is_file():
         raise DescriptionError(source, "xacro file not found" if not file.exists() else "is not a file")
     from xacrodoc import XacroDoc
 
+    printed = io.StringIO()
     try:
-        document = XacroDoc.from_file(file, walk_up=True, resolve_packages=False)
-        return str(document.to_urdf_string(pretty=False))
+        with contextlib.redirect_stderr(printed), contextlib.redirect_stdout(printed):
+            document = XacroDoc.from_file(file, walk_up=True, resolve_packages=False)
+            text = str(document.to_urdf_string(pretty=False))
     except Exception as err:  # xacro raises many types (XacroException, NameError, ExpatError, ...)
-        detail = " ".join(str(err).split()) or type(err).__name__
-        raise DescriptionError(source, f"xacro cannot compile this file: {detail[:300]}") from err
+        detail = re.sub(r"^<class '[\w.]+'>: ", "", " ".join(str(err).split())) or type(err).__name__
+        said = _one_line(printed.getvalue())
+        raise DescriptionError(
+            source, f"xacro cannot compile this file: {detail[:300]}" + (f" (xacro: {said[:200]})" if said else "")) from err
+    said = _one_line(printed.getvalue())
+    if said:
+        print(f"pkm-dyn: warning: {source}: xacro: {said[:300]}", file=sys.stderr)
+    return text
+
+
+def _one_line(text: str) -> str:
+    """xacro's printed lines joined into one, colour codes removed."""
+    lines = [" ".join(_ANSI.sub("", line).split()) for line in text.splitlines()]
+    return "; ".join(line for line in lines if line)
 
 
 def urdf_text(path: str | Path) -> str:
