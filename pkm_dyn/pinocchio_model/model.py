@@ -1,6 +1,7 @@
 r"""The Pinocchio closed-loop model of a description: URDF spanning tree plus loop closures.
 
-``pin.buildModelFromUrdf`` gives the spanning tree; each sidecar closure becomes a
+``pin.buildModelFromXML`` of the description's URDF text (the text its reader parsed, a xacro
+file's compiled output) gives the spanning tree; each sidecar closure becomes a
 ``PointAnchorConstraintModel`` (``point``: 3 rows, the two frame origins coincide) or a
 ``FrameAnchorConstraintModel`` (``weld``: 6 rows, the two frames coincide). Gravity and the
 reflected rotor / lead-screw inertia (``model.armature``) come from the description, not from
