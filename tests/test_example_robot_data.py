@@ -118,7 +118,8 @@ def test_every_shipped_urdf(path: Path, capsys: pytest.CaptureFixture[str]) -> N
                                               r"assembly with no moving joint); "
                                               "pkm-dyn describes parallel mechanisms", err), err
 
-    model = pin.buildModelFromXML(text)
+    # Pinocchio reads the file itself (the compiled text only for xacro files)
+    model = pin.buildModelFromUrdf(str(path)) if path.suffix == ".urdf" else pin.buildModelFromXML(text)
     moving = [j.name for j in joints.values() if j.is_moving]
     assert sorted(str(n) for n in model.names[1:]) == sorted(moving)
     bodies = _body_inertias(links, joints)

@@ -16,6 +16,7 @@ from pkm_dyn.description import load_description
 from pkm_dyn.description.transforms import rpy_to_matrix
 from pkm_dyn.description.urdf_reader import MAX_TREE_DEPTH, check_inertia, read_urdf
 from pkm_dyn.errors import DescriptionError
+from pkm_dyn.pinocchio_model import build_closed_loop_model
 
 from .conftest import edit
 
@@ -247,3 +248,23 @@ def test_meshes_and_package_uris_are_ignored(trimule_copy: Path, capsys: pytest.
     assert main(["describe", str(trimule_copy / "trimule.yaml")]) == 0  # builds the Pinocchio model too
     assert capsys.readouterr().out == plain
 
+
+
+# ---- text encodings ---------------------------------------------------------------------------------
+def test_a_declared_encoding_is_honoured_on_both_sides(trimule_copy: Path) -> None:
+    urdf = trimule_copy / "trimule.urdf"
+    text = urdf.read_text().replace('<?xml version="1.0"?>', '<?xml version="1.0" encoding="ISO-8859-1"?>', 1)
+    text = text.replace("<!-- reference point A (massless frame) -->", "<!-- point A, r\u00e9f\u00e9rence (massless frame) -->")
+    urdf.write_bytes(text.encode("latin-1"))
+    d = load_description(trimule_copy / "trimule.yaml")
+    assert "r\u00e9f\u00e9rence" in d.urdf_text
+    model = build_closed_loop_model(d)  # Pinocchio reads the decoded text
+    assert model.model.njoints == len(d.joint_order) + 1
+
+
+def test_undeclared_bytes_that_are_not_utf8(trimule_copy: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    urdf = trimule_copy / "trimule.urdf"
+    urdf.write_bytes(urdf.read_bytes().replace(b"reference point A", b"r\xe9f\xe9rence point A"))
+    assert main(["describe", str(trimule_copy / "trimule.yaml")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith(f"pkm-dyn: error: {urdf}: the URDF is not UTF-8 text (byte "), err

@@ -99,4 +99,5 @@ def urdf_text(path: str | Path) -> str:
     except LookupError as err:
         raise DescriptionError(source, f"the URDF declares an unknown encoding {encoding!r}") from err
     except UnicodeDecodeError as err:
-        raise DescriptionError(source, f"the URDF is not {encoding} text (byte {err.start})") from err
+        shown = "UTF-8" if encoding == "utf-8-sig" else encoding
+        raise DescriptionError(source, f"the URDF is not {shown} text (byte {err.start}; declare its encoding in <?xml ...?>)") from err
