@@ -113,3 +113,12 @@ def test_init_on_a_serial_arm(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     text = out.read_text()
     assert "it is a serial arm with 6 moving joints" in text
     assert len(yaml.safe_load(text)["home"]) == 6
+
+
+def test_names_with_line_breaks_stay_in_their_comments(tmp_path: Path) -> None:
+    urdf = tmp_path / "odd.urdf"
+    urdf.write_text('<robot name="odd"><link name="base"/><link name="arm&#10;home: {}"/>'
+                    '<joint name="j&#10;x: 1" type="continuous"><parent link="base"/><child link="arm&#10;home: {}"/></joint></robot>')
+    assert main(["init", str(urdf)]) == 0
+    data = yaml.safe_load(urdf.with_suffix(".yaml").read_text())
+    assert list(data["home"]) == ["j\nx: 1"] and "x" not in data

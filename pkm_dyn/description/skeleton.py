@@ -263,7 +263,8 @@ def skeleton_text(urdf_path: Path, sidecar_path: Path, tree: TreeOutline) -> str
     if not tree.moving:
         out[-1] = "home: {}"
     out += ["notes:", "  - \"written by pkm-dyn init; state your modelling assumptions here\"", ""]
-    return "\n".join(out)
+    # a name holding a line break (&#10; in XML) must not end a comment line: escape it
+    return "\n".join(line.replace("\r", "\\r").replace("\n", "\\n") for line in out)
 
 
 def write_skeleton(urdf: str | Path, out: str | Path | None = None) -> Path:
