@@ -268,3 +268,10 @@ def test_undeclared_bytes_that_are_not_utf8(trimule_copy: Path, capsys: pytest.C
     assert main(["describe", str(trimule_copy / "trimule.yaml")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith(f"pkm-dyn: error: {urdf}: the URDF is not UTF-8 text (byte "), err
+
+
+def test_the_ground_is_the_urdf_root(trimule_copy: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    edit(trimule_copy / "trimule.yaml", "base_link: base", "base_link: sleeve")
+    assert main(["describe", str(trimule_copy / "trimule.yaml")]) == 2
+    assert capsys.readouterr().err == (f"pkm-dyn: error: {trimule_copy / 'trimule.yaml'}: base_link 'sleeve' is not the root of "
+                                       "trimule.urdf's tree ('base'); the ground must be the root\n")

@@ -136,9 +136,12 @@ def load_description(spec: str | Path, *, check_home: bool = True) -> Descriptio
     robot_name, links, joints = read_urdf(urdf_path, text)
     uf = str(urdf_path)
 
-    base = str(data.get("base_link") or next(n for n in links if n not in {j.child for j in joints.values()}))
+    root = next(n for n in links if n not in {j.child for j in joints.values()})
+    base = str(data.get("base_link") or root)
     if base not in links:
         raise DescriptionError(sc, f"base_link {base!r} is not a link of {urdf_path.name}")
+    if base != root:
+        raise DescriptionError(sc, f"base_link {base!r} is not the root of {urdf_path.name}'s tree ({root!r}); the ground must be the root")
 
     def need_link(name: Any, what: str) -> str:
         if not isinstance(name, str) or name not in links:
