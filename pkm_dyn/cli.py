@@ -1,4 +1,4 @@
-"""The ``pkm-dyn`` command line: ``list``, ``copy``, ``describe``, ``assemble``, ``validate``,
+"""The ``pkm-dyn`` command line: ``list``, ``copy``, ``describe``, ``assemble``, ``init``, ``validate``,
 ``suite`` and ``loads``. A description is a sidecar path, a URDF path with a same-stem sidecar
 beside it, or a shipped description's name (``pkm-dyn list``).
 
@@ -78,6 +78,15 @@ def _assemble(args: argparse.Namespace) -> int:
     return 0
 
 
+def _init(args: argparse.Namespace) -> int:
+    from .description.skeleton import write_skeleton
+
+    target = write_skeleton(args.urdf, args.out)
+    print(f"wrote the sidecar skeleton {target}: replace its <FILL ...> placeholders (its comments list the "
+          f"URDF's joints and frames), then run `pkm-dyn assemble {target} --write`")
+    return 0
+
+
 def _validate(args: argparse.Namespace) -> int:
     from pkm_dyn.harness.harness import run_cli_validation
 
@@ -133,6 +142,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("spec", help=SPEC_HELP)
     p.add_argument("--write", action="store_true", help="write the assembled home into the sidecar (else print it)")
     p.set_defaults(run=_assemble)
+    p = sub.add_parser("init", help="write a commented sidecar skeleton for a URDF (or xacro) file")
+    p.add_argument("urdf", help="the robot's .urdf, .xacro or .urdf.xacro file")
+    p.add_argument("--out", default=None, help="the sidecar to write (default: ROBOT.yaml beside the URDF; never overwritten)")
+    p.set_defaults(run=_init)
     p = sub.add_parser("validate", help="run both solvers on the description's trajectory and report residuals")
     p.add_argument("spec", nargs="?", default=None, help=SPEC_HELP + " (default: trimule; with --level paper, trimule_full)")
     p.add_argument("--out", default="out/validation", help="report folder (default: out/validation)")
