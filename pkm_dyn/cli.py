@@ -3,7 +3,9 @@
 beside it, or a shipped description's name (``pkm-dyn list``).
 
 ``main(argv)`` is testable in-process. Exit status: 0 success, 1 a validation channel failed
-(for ``loads``: its cross-check), 2 bad input (one-line message on stderr, no traceback).
+(for ``loads``: its cross-check), 2 bad input or options (one-line message on stderr naming the
+file, key, option or sample, no traceback), 130 interrupted (Ctrl-C; one line, no traceback, no
+partial report).
 """
 from __future__ import annotations
 
@@ -12,6 +14,18 @@ import sys
 from collections.abc import Sequence
 
 from .errors import PkmDynError
+
+#: Exit status after Ctrl-C (128 + SIGINT, as a shell reports it).
+EXIT_INTERRUPTED = 130
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (``pkm-dyn: error: ...``, exit 2), like
+    every other bad input, instead of a usage block."""
+
+    def error(self, message: str):  # type: ignore[override]
+        self.exit(2, f"pkm-dyn: error: {self.prog}: {message} (see {self.prog} --help)\n")
+
 
 SPEC_HELP = "a shipped description's name (pkm-dyn list), a sidecar .yaml, or a .urdf with a same-stem sidecar beside it"
 
@@ -123,12 +137,12 @@ def _suite(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="pkm-dyn",
         description="Dynamics of lower-mobility parallel manipulators: the screw-theory / virtual-work method "
                     "cross-checked against a Pinocchio closed-loop model.")
     parser.add_argument("--version", action="version", version=f"pkm-dyn {_version()}")
-    sub = parser.add_subparsers(dest="command", required=True)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     p = sub.add_parser("list", help="the shipped descriptions: name, f, mechanism and a one-line summary")
     p.set_defaults(run=_list)
     p = sub.add_parser("copy", help="write a shipped description's files (URDF, sidecar, README, data) into a folder for editing")
@@ -149,8 +163,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("validate", help="run both solvers on the description's trajectory and report residuals")
     p.add_argument("spec", nargs="?", default=None, help=SPEC_HELP + " (default: trimule; with --level paper, trimule_full)")
     p.add_argument("--out", default="out/validation", help="report folder (default: out/validation)")
-    p.add_argument("--duration", type=float, default=None, help="trajectory duration [s] (default: the sidecar's)")
-    p.add_argument("--samples", type=int, default=None, help="number of samples (default: the sidecar's)")
+    p.add_argument("--duration", type=float, default=None,
+                   help="trajectory duration [s], 1e-3 to 1e6 (default: the sidecar's)")
+    p.add_argument("--samples", type=int, default=None,
+                   help="number of samples, 2 to a memory-based bound (at most 10 million; default: the sidecar's)")
     p.add_argument("--level", choices=("exact", "paper"), default="exact",
                    help="exact: same inertial data both sides; paper: screw solver under the paper's assumptions")
     p.add_argument("--screw-spec", default=None,
@@ -175,12 +191,30 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(None if argv is None else list(argv))
+    argv = sys.argv[1:] if argv is None else list(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as done:  # --help, or a one-line usage error (_Parser.error)
+        return int(done.code or 0) if not isinstance(done.code, str) else 2
+    args.argv = argv
     try:
         return int(args.run(args))
     except PkmDynError as err:
-        print(f"pkm-dyn: error: {err}", file=sys.stderr)
+        print(f"pkm-dyn: error: {_one_line(str(err))}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        after = "; no report was written or replaced" if args.command == "validate" else ""
+        print(f"pkm-dyn: interrupted (Ctrl-C){after}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except OSError as err:  # an unexpected failure to read or write a file: name it
+        where = err.filename if err.filename is not None else "a file"
+        print(f"pkm-dyn: error: {where}: {err.strerror or err}", file=sys.stderr)
+        return 2
+
+
+def _one_line(message: str) -> str:
+    """The message on one line (a multi-line detail, e.g. from a parser, joined by ' | ')."""
+    return " | ".join(part.strip() for part in message.splitlines() if part.strip())
 
 
 if __name__ == "__main__":

@@ -73,18 +73,18 @@ def test_perturbed_model_fails_the_exact_level(trimule_copy: Path, tmp_path: Pat
 
 @pytest.mark.parametrize("args, fragment", [
     (["validate", "no/such/file.yaml"], "no/such/file.yaml: description file not found"),
-    (["validate", str(TRIMULE_SPEC), "--samples", "1"], "need at least 2 samples"),
-    (["validate", str(TRIMULE_SPEC), "--duration", "0"], "duration_s must be positive"),
+    (["validate", str(TRIMULE_SPEC), "--samples", "1"], "--samples: need at least 2 samples"),
+    (["validate", str(TRIMULE_SPEC), "--duration", "0"], "--duration: 0 s is outside"),
 ])
 def test_bad_input_exits_2(args: list[str], fragment: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(args + ["--out", str(tmp_path), "--quiet"]) == 2
+    assert main(args + ["--out", str(tmp_path / "out"), "--quiet"]) == 2
     err = capsys.readouterr().err
     assert fragment in err and "Traceback" not in err and err.count("\n") == 1
 
 
 def test_paper_level_reports_the_ablation(tmp_path: Path) -> None:
-    status = main(["validate", "--level", "paper", "--out", str(tmp_path), "--samples", "201", "--quiet"])
-    doc = json.loads((tmp_path / "residuals.json").read_text())
+    status = main(["validate", "--level", "paper", "--out", str(tmp_path / "out"), "--samples", "201", "--quiet"])
+    doc = json.loads((tmp_path / "out" / "residuals.json").read_text())
     assert doc["level"] == "paper" and doc["description"].endswith("trimule_full.yaml")
     # the shipped study fails the 5 % bound (README): the S-joint bodies alone take more than it
     assert status == 1 and doc["passed"] is False
@@ -97,17 +97,17 @@ def test_paper_level_reports_the_ablation(tmp_path: Path) -> None:
     # ... and each simplification alone leaves a real, visible residual on the actuators
     for row in doc["ablation"][1:]:
         assert max(row["max_rel"][c] for c in ("F_a1", "F_a2", "F_a3")) > 1e-6, row["label"]
-    assert (tmp_path / "ablation.png").read_bytes().startswith(PNG_MAGIC)
+    assert (tmp_path / "out" / "ablation.png").read_bytes().startswith(PNG_MAGIC)
 
 
 def test_full_model_matches_at_the_exact_level(tmp_path: Path) -> None:
-    assert main(["validate", str(TRIMULE_DIR / "trimule_full.yaml"), "--out", str(tmp_path), "--samples", "101", "--quiet"]) == 0
+    assert main(["validate", str(TRIMULE_DIR / "trimule_full.yaml"), "--out", str(tmp_path / "out"), "--samples", "101", "--quiet"]) == 0
 
 
 def test_a_trajectory_leaving_the_workspace_exits_2(trimule_copy: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     # a 1.5 m circle takes A far past the strokes of the limbs: the error names the sample and time
     edit(trimule_copy / "trimule.yaml", "radius_m: 0.45", "radius_m: 1.5")
-    assert main(["validate", str(trimule_copy / "trimule.yaml"), "--out", str(tmp_path), "--samples", "51", "--quiet"]) == 2
+    assert main(["validate", str(trimule_copy / "trimule.yaml"), "--out", str(tmp_path / "out"), "--samples", "51", "--quiet"]) == 2
     err = capsys.readouterr().err
     assert "Traceback" not in err and err.count("\n") == 1
     assert "sample " in err and "(t = " in err, err
@@ -118,15 +118,15 @@ def test_an_unwritable_report_folder_exits_2_before_solving(tmp_path: Path, caps
     blocker.write_text("")
     assert main(["validate", str(TRIMULE_SPEC), "--out", str(blocker), "--quiet"]) == 2
     captured = capsys.readouterr()
-    assert "cannot create the report folder" in captured.err and captured.out == ""  # nothing solved or printed
+    assert f"--out: {blocker} exists and is not a folder" in captured.err and captured.out == ""  # nothing solved or printed
 
 
 def test_a_platform_at_rest_passes_the_exact_level(trimule_copy: Path, tmp_path: Path) -> None:
     # radius 0: the platform holds still under gravity; constraint channels that are zero by
     # symmetry must be scaled by the mechanism's loads, not by their own round-off
     edit(trimule_copy / "trimule.yaml", "radius_m: 0.45", "radius_m: 0.0")
-    assert main(["validate", str(trimule_copy / "trimule.yaml"), "--out", str(tmp_path), "--samples", "21", "--quiet"]) == 0
-    doc = json.loads((tmp_path / "residuals.json").read_text())
+    assert main(["validate", str(trimule_copy / "trimule.yaml"), "--out", str(tmp_path / "out"), "--samples", "21", "--quiet"]) == 0
+    doc = json.loads((tmp_path / "out" / "residuals.json").read_text())
     assert doc["channels"]["F_c1"]["peak"] < 1e-9 * doc["channels"]["F_a1"]["peak"]  # Mc vanishes at rest here
 
 
@@ -134,4 +134,4 @@ def test_a_platform_at_rest_passes_the_exact_level(trimule_copy: Path, tmp_path:
 def test_very_few_samples_still_agree(count: int, tmp_path: Path) -> None:
     # coarse samples are far apart along the circle: both solvers must stay on the assembly branch
     # they start on (a branch jump once made 3 samples fail with a platform turned by pi)
-    assert main(["validate", str(TRIMULE_SPEC), "--out", str(tmp_path), "--samples", str(count), "--quiet"]) == 0
+    assert main(["validate", str(TRIMULE_SPEC), "--out", str(tmp_path / "out"), "--samples", str(count), "--quiet"]) == 0

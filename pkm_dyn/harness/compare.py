@@ -53,15 +53,20 @@ class ChannelStats:
 
 @dataclass(frozen=True)
 class Comparison:
-    """Every channel's statistics and the residual time series (N, 6)."""
+    """Every channel's statistics and the residual time series (N, 6).
+
+    ``indeterminacy_disagreement``: None when both solvers name the same statically
+    indeterminate F_c channels, else the sentence saying how they differ (the verdict fails:
+    a solver that misses an indeterminacy would compare a choice, not a force)."""
 
     channels: tuple[ChannelStats, ...]
     residual: np.ndarray
     threshold_rel: float
+    indeterminacy_disagreement: str | None = None
 
     @property
     def passed(self) -> bool:
-        return all(c.passed for c in self.channels)
+        return all(c.passed for c in self.channels) and self.indeterminacy_disagreement is None
 
     @property
     def worst(self) -> ChannelStats:
@@ -81,17 +86,27 @@ def stacked(forces: ForceSeries) -> np.ndarray:
 
 
 def compare(reference: ForceSeries, candidate: ForceSeries, threshold_rel: float,
-            indeterminate: tuple[str, ...] = (), length_scale_m: float = 1.0) -> Comparison:
+            indeterminate: tuple[str, ...] = (), length_scale_m: float = 1.0,
+            candidate_indeterminate: tuple[str, ...] | None = None) -> Comparison:
     """Compare ``candidate`` with ``reference`` on the same samples and channels.
 
     ``indeterminate``: joint names of constraint channels that the reference reports statically
-    indeterminate; they are not compared (``compared=False``). ``length_scale_m``: the
-    mechanism's size [m], converting force peaks into moment scales for the peak floor."""
+    indeterminate; ``candidate_indeterminate``: those the candidate's own analysis names (None:
+    not stated, taken as the reference's). The channels either names are not compared
+    (``compared=False``); when the two lists differ the comparison fails
+    (``indeterminacy_disagreement``). ``length_scale_m``: the mechanism's size [m], converting
+    force peaks into moment scales for the peak floor."""
     if reference.time_s.shape != candidate.time_s.shape or not np.allclose(reference.time_s, candidate.time_s, rtol=0, atol=1e-12):
         raise ValueError("the two force series are not on the same samples")
     labels = channel_labels(reference)
     if labels != channel_labels(candidate):
         raise ValueError(f"channels differ: {labels} vs {channel_labels(candidate)}")
+    stated = tuple(indeterminate) if candidate_indeterminate is None else tuple(candidate_indeterminate)
+    disagreement = None
+    if set(stated) != set(indeterminate):
+        disagreement = (f"the solvers disagree on which F_c channels are statically indeterminate: {candidate.solver} "
+                        f"names {sorted(stated) or 'none'}, {reference.solver} {sorted(indeterminate) or 'none'}")
+    skipped = set(indeterminate) | set(stated)
     ref, cand = stacked(reference), stacked(candidate)
     residual = cand - ref
     peaks = np.abs(ref).max(axis=0) if ref.size else np.zeros(0)
@@ -103,14 +118,16 @@ def compare(reference: ForceSeries, candidate: ForceSeries, threshold_rel: float
         scale = max(float(peaks[k]), PEAK_FLOOR_FRACTION * largest)
         scale = scale if scale > 0.0 else 1.0  # nothing moves and nothing weighs: absolute residual
         max_abs = float(np.abs(residual[:, k]).max())
-        rms = float(np.sqrt(np.mean(residual[:, k] ** 2)))
+        # scaled by max_abs before squaring: forces near 1e300 are finite, their squares are not
+        rms = max_abs * float(np.sqrt(np.mean((residual[:, k] / max_abs) ** 2))) if max_abs > 0.0 else 0.0
         max_rel = max_abs / scale
         if not np.isfinite(max_rel):
             max_rel = float("inf")
-        compared = not (channel.startswith("F_c") and name in indeterminate)
+        compared = not (channel.startswith("F_c") and name in skipped)
         stats.append(ChannelStats(channel, name, unit, float(peaks[k]), max_abs, rms, float(max_rel), float(scale),
                                   bool(max_rel < threshold_rel) or not compared, compared))
-    return Comparison(channels=tuple(stats), residual=residual, threshold_rel=threshold_rel)
+    return Comparison(channels=tuple(stats), residual=residual, threshold_rel=threshold_rel,
+                      indeterminacy_disagreement=disagreement)
 
 
 def format_table(comparison: Comparison) -> str:
@@ -122,5 +139,9 @@ def format_table(comparison: Comparison) -> str:
                     f"{c.max_rel:14.3e} {('yes' if c.passed else 'NO') if c.compared else 'n/a':>5}")
     skipped = [c.channel for c in comparison.channels if not c.compared]
     if skipped:
-        rows.append(f"n/a: {', '.join(skipped)} statically indeterminate in this model (minimum-norm values; not compared)")
+        rows.append(f"n/a: {', '.join(skipped)} statically indeterminate in this model (the values depend on "
+                    "a modelling choice: body_owners for the screw solver, the minimum-norm closure forces for "
+                    "Pinocchio; not compared)")
+    if comparison.indeterminacy_disagreement:
+        rows.append(f"FAIL: {comparison.indeterminacy_disagreement}")
     return "\n".join(rows)

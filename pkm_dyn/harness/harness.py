@@ -28,6 +28,7 @@ from pkm_dyn.trajectory import DEFAULT_SAMPLES, TaskSamples, TaskTrajectory, des
 
 from .compare import Comparison, compare, format_table
 from .compare_reactions import ReactionComparison, compare_reactions, format_reaction_table
+from .limits import check_duration, check_samples
 from .progress import ProgressBar
 
 if TYPE_CHECKING:
@@ -144,6 +145,148 @@ def task_samples(description: Description, trajectory: TaskSamples | TaskTraject
     return task
 
 
+@dataclass(frozen=True)
+class ValidationSetup:
+    """A validation checked and ready to solve: every input error is raised while building it
+    (:func:`prepare_validation`), before any trajectory is solved."""
+
+    level: str
+    description: Description
+    screw_description: Description
+    closed_loop: object  # pkm_dyn.pinocchio_model.ClosedLoopModel (pinocchio stays out of this module)
+    screw_model: object  # pkm_dyn.screw.ScrewModel
+    samples: TaskSamples
+    threshold_rel: float
+
+
+def _check_task_samples(description: Description, trajectory: TaskSamples | TaskTrajectory | None,
+                        duration_s: float | None, samples: int | None, option_names: dict[str, str], bodies: int,
+                        limbs: int) -> TaskSamples:
+    """The run's samples (:func:`task_samples`), with every bound of :mod:`.limits` checked and
+    blamed on the option, or on the sidecar's key path for the description's own trajectory."""
+    sidecar = description.sidecar_path
+    if duration_s is not None:
+        duration_s = check_duration(duration_s, option=option_names["duration_s"])
+    elif trajectory is None and description.trajectory:
+        check_duration(description.trajectory.get("duration_s", 2.0), sidecar=sidecar)
+    if samples is not None:
+        samples = check_samples(samples, bodies=bodies, limbs=limbs, option=option_names["samples"])
+    elif trajectory is None and description.trajectory:
+        check_samples(description.trajectory.get("samples", DEFAULT_SAMPLES), bodies=bodies, limbs=limbs, sidecar=sidecar)
+    try:
+        task = task_samples(description, trajectory, duration_s=duration_s, samples=samples)
+    except TrajectoryError as err:
+        if trajectory is not None:
+            raise
+        message = str(err)
+        prefix = f"{sidecar}: "
+        raise DescriptionError(sidecar, message[len(prefix):] if message.startswith(prefix) else f"trajectory: {message}") from None
+    if trajectory is not None:
+        check_samples(task.count, bodies=bodies, limbs=limbs, option="trajectory")
+    return task
+
+
+def prepare_validation(
+    description: str | Path | Description | None = None,
+    trajectory: TaskSamples | TaskTrajectory | None = None,
+    *,
+    level: str = "exact",
+    duration_s: float | None = None,
+    samples: int | None = None,
+    screw_spec: str | Path | Description | None = None,
+    threshold_rel: float | None = None,
+    option_names: dict[str, str] | None = None,
+) -> ValidationSetup:
+    """Load and check everything a validation needs (arguments as :func:`run_validation`), in
+    the order a user would fix it: the options' bounds (:mod:`.limits`), the descriptions, the
+    trajectory, the closed-loop model (home closure and mobility), then the home-level diagnosis
+    of both solvers (dependent joints or task coordinates, condition numbers), so that the first
+    error is the root cause. Nothing is solved along the trajectory yet.
+
+    ``option_names``: how to name ``duration_s`` and ``samples`` in messages (the CLI passes
+    ``--duration`` and ``--samples``); by default the keyword names.
+    """
+    from pkm_dyn import pinocchio_model, screw
+    from pkm_dyn.pinocchio_model.diagnosis import check_home as pinocchio_check_home
+    from pkm_dyn.screw.kinematics import check_home as screw_check_home
+
+    names = {"duration_s": "duration_s", "samples": "samples", **(option_names or {})}
+    if level not in THRESHOLDS:
+        raise PkmDynError(f"unknown level {level!r} (use 'exact' or 'paper')")
+    if threshold_rel is not None and not (np.isfinite(threshold_rel) and threshold_rel > 0.0):
+        raise PkmDynError(f"threshold_rel must be a positive number, got {threshold_rel!r}")
+    if duration_s is not None:
+        check_duration(duration_s, option=names["duration_s"])
+    description = _as_description(description if description is not None else default_spec(level))
+    screw_description = _as_description(screw_spec) if screw_spec is not None else description
+    if screw_description.actuated_joints != description.actuated_joints or [
+        vj.name for _, vj in screw_description.virtual_joints
+    ] != [vj.name for _, vj in description.virtual_joints]:
+        raise DescriptionError(screw_description.sidecar_path, "its actuated and virtual joints differ from the reference description's")
+    bodies = max(len(d.massive_links()) for d in (description, screw_description))
+    limbs = max(len(d.limbs) for d in (description, screw_description))
+    task = _check_task_samples(description, trajectory, duration_s, samples, names, bodies, limbs)
+    # builds the closed-loop model once; refuses a description whose actuators do not match its
+    # mobility (nv - rank of the closure Jacobian at home) with a DescriptionError
+    closed_loop = pinocchio_model.build_closed_loop_model(description)
+    screw_model = screw.compile_description(screw_description)
+    screw_check_home(screw_model)
+    pinocchio_check_home(closed_loop)
+    threshold = THRESHOLDS[level] if threshold_rel is None else float(threshold_rel)
+    return ValidationSetup(level=level, description=description, screw_description=screw_description,
+                           closed_loop=closed_loop, screw_model=screw_model, samples=task, threshold_rel=threshold)
+
+
+def paper_assumptions(level: str):
+    """The screw solver's assumptions at ``level``: all of the paper's simplifications at the
+    paper level (``PaperAssumptions.paper()``), none at the exact level."""
+    from pkm_dyn import screw
+
+    return screw.PaperAssumptions.paper() if level == "paper" else screw.PaperAssumptions.none()
+
+
+def solve_validation(setup: ValidationSetup, *, show_progress: bool = True) -> ValidationRun:
+    """Solve a prepared validation with both solvers and compare them (and, at the paper level,
+    the ablation)."""
+    from pkm_dyn import pinocchio_model, screw
+
+    level, task = setup.level, setup.samples
+    description, screw_description = setup.description, setup.screw_description
+    timings: dict[str, float] = {}
+    start = time.perf_counter()
+    reference = pinocchio_model.solve(setup.closed_loop, task, progress=ProgressBar("pinocchio model", enabled=show_progress))
+    timings["pinocchio_s"] = time.perf_counter() - start
+    assumptions = paper_assumptions(level)
+    start = time.perf_counter()
+    candidate = screw.solve(screw_description, task, assumptions=assumptions, model=setup.screw_model,
+                            progress=ProgressBar("screw-theory solver", enabled=show_progress))
+    timings["screw_s"] = time.perf_counter() - start
+    threshold = setup.threshold_rel
+    indeterminate = tuple(reference.indeterminate_constraints)
+    stated = tuple(candidate.indeterminate_constraints)
+    length_m = mechanism_length_m(description)
+    comparison = compare(reference.forces, candidate.forces, threshold, indeterminate, length_m, stated)
+    reactions = None
+    if reference.reactions is not None and candidate.reactions is not None:
+        reactions = compare_reactions(reference.reactions, candidate.reactions, threshold, length_m)
+    ablation: list[AblationRow] = []
+    if level == "paper":
+        start = time.perf_counter()
+        cases = [("none (exact)", screw.PaperAssumptions.none())]
+        for flag in ASSUMPTION_FLAGS:
+            cases.append((flag + " alone", screw.PaperAssumptions(**{f: f == flag for f in ASSUMPTION_FLAGS})))
+        cases.append(("all (paper)", assumptions))
+        for label, case in cases:
+            result = candidate if case == assumptions else screw.solve(screw_description, task, assumptions=case,
+                                                                       model=setup.screw_model)
+            ablation.append(AblationRow(label, _flags(case), compare(reference.forces, result.forces, threshold, indeterminate,
+                                                                     length_m, tuple(result.indeterminate_constraints))))
+        timings["ablation_s"] = time.perf_counter() - start
+    return ValidationRun(level=level, description=description, screw_description=screw_description, samples=task,
+                         reference=reference, candidate=candidate, comparison=comparison, ablation=tuple(ablation),
+                         timings_s=timings, reactions=reactions)
+
+
 def run_validation(
     description: str | Path | Description | None = None,
     trajectory: TaskSamples | TaskTrajectory | None = None,
@@ -173,55 +316,16 @@ def run_validation(
         show_progress: draw a progress bar on stderr for long runs.
 
     Returns the :class:`ValidationRun` (``.passed``, ``.comparison``, ``.reference``,
-    ``.candidate``); :func:`pkm_dyn.write_report` writes its report folder.
+    ``.candidate``); :func:`pkm_dyn.write_report` writes its report folder. Every input is checked
+    first (:func:`prepare_validation`), then both solvers run (:func:`solve_validation`).
     """
-    from pkm_dyn import pinocchio_model, screw
+    setup = prepare_validation(description, trajectory, level=level, duration_s=duration_s, samples=samples,
+                               screw_spec=screw_spec, threshold_rel=threshold_rel)
+    return solve_validation(setup, show_progress=show_progress)
 
-    if level not in THRESHOLDS:
-        raise PkmDynError(f"unknown level {level!r} (use 'exact' or 'paper')")
-    if threshold_rel is not None and not (np.isfinite(threshold_rel) and threshold_rel > 0.0):
-        raise PkmDynError(f"threshold_rel must be a positive number, got {threshold_rel!r}")
-    description = _as_description(description if description is not None else default_spec(level))
-    screw_description = _as_description(screw_spec) if screw_spec is not None else description
-    # builds the closed-loop model once; refuses a description whose actuators do not match its
-    # mobility (nv - rank of the closure Jacobian at home) with a DescriptionError
-    closed_loop = pinocchio_model.build_closed_loop_model(description)
-    if screw_description.actuated_joints != description.actuated_joints or [
-        vj.name for _, vj in screw_description.virtual_joints
-    ] != [vj.name for _, vj in description.virtual_joints]:
-        raise DescriptionError(screw_description.sidecar_path, "its actuated and virtual joints differ from the reference description's")
-    task = task_samples(description, trajectory, duration_s=duration_s, samples=samples)
-    timings: dict[str, float] = {}
-    start = time.perf_counter()
-    reference = pinocchio_model.solve(closed_loop, task, progress=ProgressBar("pinocchio model", enabled=show_progress))
-    timings["pinocchio_s"] = time.perf_counter() - start
-    assumptions = screw.PaperAssumptions.paper() if level == "paper" else screw.PaperAssumptions.none()
-    start = time.perf_counter()
-    candidate = screw.solve(screw_description, task, assumptions=assumptions,
-                            progress=ProgressBar("screw-theory solver", enabled=show_progress))
-    timings["screw_s"] = time.perf_counter() - start
-    threshold = THRESHOLDS[level] if threshold_rel is None else float(threshold_rel)
-    indeterminate = tuple(reference.indeterminate_constraints)
-    length_m = mechanism_length_m(description)
-    comparison = compare(reference.forces, candidate.forces, threshold, indeterminate, length_m)
-    reactions = None
-    if reference.reactions is not None and candidate.reactions is not None:
-        reactions = compare_reactions(reference.reactions, candidate.reactions, threshold, length_m)
-    ablation: list[AblationRow] = []
-    if level == "paper":
-        start = time.perf_counter()
-        cases = [("none (exact)", screw.PaperAssumptions.none())]
-        for flag in ("neglect_s_joint_bodies", "neglect_armature", "diagonal_active_inertia"):
-            cases.append((flag + " alone", screw.PaperAssumptions(**{f: f == flag for f in
-                                                                     ("neglect_s_joint_bodies", "neglect_armature", "diagonal_active_inertia")})))
-        cases.append(("all (paper)", assumptions))
-        for label, case in cases:
-            result = candidate if case == assumptions else screw.solve(screw_description, task, assumptions=case)
-            ablation.append(AblationRow(label, _flags(case), compare(reference.forces, result.forces, threshold, indeterminate, length_m)))
-        timings["ablation_s"] = time.perf_counter() - start
-    return ValidationRun(level=level, description=description, screw_description=screw_description, samples=task,
-                         reference=reference, candidate=candidate, comparison=comparison, ablation=tuple(ablation),
-                         timings_s=timings, reactions=reactions)
+
+#: The switches of ``pkm_dyn.screw.PaperAssumptions``, in the order of the ablation rows.
+ASSUMPTION_FLAGS = ("neglect_s_joint_bodies", "neglect_armature", "diagonal_active_inertia")
 
 
 #: The public name (``pkm_dyn.validate``).
@@ -229,7 +333,7 @@ validate = run_validation
 
 
 def _flags(assumptions: object) -> dict[str, bool]:
-    return {f: bool(getattr(assumptions, f)) for f in ("neglect_s_joint_bodies", "neglect_armature", "diagonal_active_inertia")}
+    return {f: bool(getattr(assumptions, f)) for f in ASSUMPTION_FLAGS}
 
 
 def format_ablation(run: ValidationRun) -> str:
@@ -244,13 +348,34 @@ def format_ablation(run: ValidationRun) -> str:
     return "\n".join(rows)
 
 
-def run_cli_validation(args: argparse.Namespace) -> int:
-    """``pkm-dyn validate``: run, print the table, write the report, return 0 / 1."""
-    from .report import ensure_folder, write_report
+def verdict_line(run: ValidationRun) -> str:
+    """``PASS`` or ``FAIL (...)`` with the reason: the worst channel, or the solvers'
+    disagreement on indeterminacy."""
+    if run.passed:
+        return "PASS"
+    c = run.comparison
+    failed = [s for s in c.channels if not s.passed]
+    reasons = [f"worst: {c.worst.channel}, {c.worst.max_rel:.3e}"] if failed else []
+    if c.indeterminacy_disagreement:
+        reasons.append(c.indeterminacy_disagreement)
+    if run.reactions is not None and not run.reactions.passed:
+        worst = run.reactions.worst
+        reasons.append("joint reactions: indeterminacy flags differ" if worst is None or worst.passed
+                       else f"worst joint reaction: {worst.joint}, {worst.max_rel:.3e}")
+    return f"FAIL ({'; '.join(reasons)})"
 
-    ensure_folder(Path(args.out))  # fail on a bad --out before the solvers run
-    run = run_validation(args.spec, level=args.level, duration_s=args.duration, samples=args.samples,
-                         screw_spec=getattr(args, "screw_spec", None), show_progress=not args.quiet)
+
+def run_cli_validation(args: argparse.Namespace) -> int:
+    """``pkm-dyn validate``: check the inputs and ``--out``, run, print the table, write the
+    report (atomically), return 0 / 1."""
+    from .report import check_out_folder, run_record, write_report
+
+    out = Path(args.out)
+    check_out_folder(out)  # a bad --out fails before anything is solved, and nothing is created
+    setup = prepare_validation(args.spec, level=args.level, duration_s=args.duration, samples=args.samples,
+                               screw_spec=getattr(args, "screw_spec", None),
+                               option_names={"duration_s": "--duration", "samples": "--samples"})
+    run = solve_validation(setup, show_progress=not args.quiet)
     d = run.description
     print(f"{d.name}: {run.samples.count} samples over {run.samples.time_s[-1]:.3g} s, level {run.level}, "
           f"threshold max|res|/peak < {run.comparison.threshold_rel:g}")
@@ -261,15 +386,8 @@ def run_cli_validation(args: argparse.Namespace) -> int:
     if run.ablation:
         print("\nablation (max |residual| / peak, each simplification alone):")
         print(format_ablation(run))
-    paths = write_report(run, Path(args.out))
-    if run.passed:
-        verdict = "PASS"
-    elif not run.comparison.passed:
-        verdict = f"FAIL (worst: {run.comparison.worst.channel}, {run.comparison.worst.max_rel:.3e})"
-    else:
-        worst = run.reactions.worst if run.reactions is not None else None
-        verdict = ("FAIL (joint reactions: indeterminacy flags differ)" if worst is None or worst.passed
-                   else f"FAIL (worst joint reaction: {worst.joint}, {worst.max_rel:.3e})")
-    print(f"\n{verdict}; report in {paths['residuals.json'].parent}")
+    sys.stdout.flush()
+    paths = write_report(run, out, run_record(run, getattr(args, "argv", None)))
+    print(f"\n{verdict_line(run)}; report in {paths['residuals.json'].parent}")
     sys.stdout.flush()
     return 0 if run.passed else 1

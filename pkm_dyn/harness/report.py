@@ -1,27 +1,48 @@
-"""Write a validation run's report folder.
+"""Write a validation run's report folder, atomically.
 
-Files: ``residuals.json`` (per-channel statistics, verdict, assumptions), ``timeseries.csv``
-(time and both solvers' F_a and F_c, units in the headers), ``fig3_forces.png``,
-``residuals.png``, ``reaction_residuals.png`` (the joint reactions' residuals) and
-``joint_reactions.csv`` (both solvers' reactions, in K and in each child frame), ``report.md`` (the tables and the assumptions), ``pinocchio_model.npz`` /
-``.csv`` (the reference model's joint motion, closure forces and residuals), and for the paper
-level ``ablation.png``.
+Files: ``residuals.json`` (per-channel statistics, verdict, assumptions, indeterminacy; a pure
+function of the inputs, byte-identical across identical runs), ``run.json`` (what varies from
+run to run: the tool version, the date, the command line, timings; it also marks the folder as
+a pkm-dyn report), ``timeseries.csv`` (time and both solvers' F_a and F_c, units in the
+headers), ``fig3_forces.png``, ``residuals.png``, ``reaction_residuals.png`` (the joint
+reactions' residuals) and ``joint_reactions.csv`` (both solvers' reactions, in K and in each child
+frame), ``report.md`` (the tables and the assumptions), ``pinocchio_model.npz`` / ``.csv`` (the
+reference model's joint motion, closure forces and residuals), and for the paper level
+``ablation.png``.
+
+A report cannot lie: every file is written into a temporary folder beside ``--out`` and the
+folder is renamed into place only when complete (an existing report is first renamed aside whole,
+then removed), so a reader sees the old report, the new one, or (for an instant) none, never a
+mix: not after Ctrl-C, not when two runs write the same ``--out``, and no stale file of an
+earlier run (an ``ablation.png``) survives. ``--out`` is checked before anything is solved: it
+must be creatable, and an existing one must be empty or hold a pkm-dyn report.
 """
 from __future__ import annotations
 
+import datetime
+import errno
 import json
+import os
+import platform
+import shutil
+import tempfile
+from importlib import metadata
 from pathlib import Path
 
 import numpy as np
 
-from pkm_dyn.errors import PkmDynError
+from pkm_dyn.errors import OptionError, PkmDynError
 from pkm_dyn.results import write_csv
 
 from .compare import channel_labels, format_table, stacked
 from .compare_reactions import format_reaction_table
-from .harness import ValidationRun, format_ablation
+from .harness import ASSUMPTION_FLAGS, ValidationRun, format_ablation, verdict_line
 from .plots import plot_ablation, plot_fig3, plot_reaction_residuals, plot_residuals
 
+#: The file that marks a folder as a pkm-dyn report (with ``"tool": "pkm-dyn"`` inside).
+MARKER = "run.json"
+#: Times a publication retries when concurrent runs keep replacing ``--out`` under it.
+PUBLISH_ATTEMPTS = 50
 
 def residuals_json(run: ValidationRun) -> dict:
     """The ``residuals.json`` document."""
@@ -41,7 +62,7 @@ def residuals_json(run: ValidationRun) -> dict:
         "description": run.description.sidecar_path,
         "screw_description": run.screw_description.sidecar_path,
         "assumptions": run.assumptions(),
-        "timings_s": run.timings_s,
+        "screw_assumptions": {f: bool(getattr(run.candidate.assumptions, f)) for f in ASSUMPTION_FLAGS},
     }
     doc["max_condition_number"] = {"pinocchio": float(run.reference.max_condition_number),
                                    "screw": float(run.candidate.max_condition_number)}
@@ -49,6 +70,18 @@ def residuals_json(run: ValidationRun) -> dict:
     doc["indeterminate_constraints"] = [str(r) for r in run.reference.indeterminate_constraints]
     if run.reactions is not None:
         doc["reactions"] = run.reactions.as_json()
+    doc["indeterminacy"] = {
+        "pinocchio": {"constraints": [str(r) for r in run.reference.indeterminate_constraints],
+                      "note": run.reference.indeterminacy_note},
+        "screw": {"constraints": [str(r) for r in run.candidate.indeterminate_constraints],
+                  "note": run.candidate.indeterminacy_note},
+        "agree": c.indeterminacy_disagreement is None,
+        "disagreement": c.indeterminacy_disagreement,
+    }
+    for name, stats in doc["channels"].items():
+        if not stats["compared"]:
+            stats["indeterminate"] = ("statically indeterminate: the value depends on a modelling choice "
+                                      "(screw: body_owners; Pinocchio: the minimum-norm closure forces); not compared")
     if run.ablation:
         doc["ablation"] = [
             {"label": row.label, "assumptions": row.assumptions, "passed": row.comparison.passed,
@@ -73,7 +106,7 @@ def report_markdown(run: ValidationRun) -> str:
     lines = [f"# Validation: {run.description.name}", "",
              f"Level **{run.level}**, {doc['samples']} samples over {doc['duration_s']:.3g} s; "
              f"pass when max |residual| / peak < {doc['threshold_rel']:g} on every channel: "
-             f"**{'PASS' if doc['passed'] else 'FAIL'}**.", "", "```", format_table(run.comparison), "```", ""]
+             f"**{verdict_line(run)}**.", "", "```", format_table(run.comparison), "```", ""]
     if run.reactions is not None:
         lines += ["## Joint reactions (docs/joint_reactions.md)", "",
                   "Parent side on child side, at the joint origin; the residual is the largest difference of the six "
@@ -82,9 +115,13 @@ def report_markdown(run: ValidationRun) -> str:
     if run.ablation:
         lines += ["## Ablation: each simplification alone (max |residual| / peak)", "", "```", format_ablation(run), "```", ""]
     lines += ["## Assumptions", ""] + [f"- {a}" for a in doc["assumptions"]] + [""]
-    if doc.get("indeterminate_closure_rows"):
-        lines += ["## Statically indeterminate closure rows (minimum-norm forces reported)", "",
-                  ", ".join(doc["indeterminate_closure_rows"]), ""]
+    if doc.get("indeterminate_closure_rows") or run.candidate.indeterminate_constraints:
+        lines += ["## Static indeterminacy", "",
+                  f"- screw solver (its own analysis of body_owners): {run.candidate.indeterminacy_note}",
+                  f"- Pinocchio model (rank of [S J^T]): {run.reference.indeterminacy_note}",
+                  f"- closure rows with minimum-norm forces: {', '.join(doc['indeterminate_closure_rows']) or 'none'}",
+                  f"- {'the two agree' if doc['indeterminacy']['agree'] else 'FAIL: ' + doc['indeterminacy']['disagreement']}",
+                  ""]
     lines += ["![Fig. 3](fig3_forces.png)", "", "![residuals](residuals.png)", ""]
     if run.ablation:
         lines += ["![ablation](ablation.png)", ""]
@@ -92,7 +129,8 @@ def report_markdown(run: ValidationRun) -> str:
 
 
 def ensure_folder(out_dir: Path) -> Path:
-    """Create the report folder, or raise a :class:`PkmDynError` naming it."""
+    """Create a folder, or raise a :class:`PkmDynError` naming it (the loads report's writer uses
+    it; the validation report is published atomically by :func:`write_report`)."""
     out_dir = Path(out_dir)
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
@@ -101,31 +139,198 @@ def ensure_folder(out_dir: Path) -> Path:
     return out_dir
 
 
-def write_report(run: ValidationRun, out_dir: Path) -> dict[str, Path]:
-    """Write every report file into ``out_dir`` (created); return them by name."""
-    out_dir = ensure_folder(out_dir)
-    paths = {"residuals.json": out_dir / "residuals.json"}
-    paths["residuals.json"].write_text(json.dumps(residuals_json(run), indent=2) + "\n")
-    paths["timeseries.csv"] = write_csv(out_dir / "timeseries.csv", timeseries_columns(run))
-    paths["fig3_forces.png"] = out_dir / "fig3_forces.png"
+def strict_json(document: dict, path: Path) -> str:
+    """``document`` as strict JSON (no NaN or inf: ``allow_nan=False``), keys in a fixed order.
+    A non-finite value would be a solver bug past its own checks: it is an error naming the file,
+    never a report."""
+    try:
+        return json.dumps(document, indent=2, allow_nan=False) + "\n"
+    except ValueError as err:
+        raise PkmDynError(f"{path}: the report holds a value that is not finite ({err}); no report written") from None
+
+
+def run_record(run: ValidationRun, argv: list[str] | None = None) -> dict:
+    """The ``run.json`` document: what differs between identical runs (and the report marker)."""
+    def version(package: str) -> str | None:
+        try:
+            return metadata.version(package)
+        except metadata.PackageNotFoundError:
+            return None
+
+    from pkm_dyn import __version__
+
+    return {
+        "tool": "pkm-dyn",
+        "report_format": 1,
+        "version": __version__,
+        "date_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "command": ["pkm-dyn", *argv] if argv is not None else None,
+        "timings_s": {k: float(v) for k, v in run.timings_s.items()},
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "pinocchio": version("pin"),
+        "platform": platform.platform(),
+    }
+
+
+def is_report_folder(path: Path) -> bool:
+    """``path`` holds a pkm-dyn report: its ``run.json`` says ``"tool": "pkm-dyn"`` (or, from
+    before ``run.json`` existed, its ``residuals.json`` names both solvers)."""
+    try:
+        marker = json.loads((path / MARKER).read_text())
+        return isinstance(marker, dict) and marker.get("tool") == "pkm-dyn"
+    except (OSError, ValueError, UnicodeDecodeError):
+        pass
+    try:
+        legacy = json.loads((path / "residuals.json").read_text())
+        return isinstance(legacy, dict) and legacy.get("reference") == "pinocchio" and legacy.get("candidate") == "screw"
+    except (OSError, ValueError, UnicodeDecodeError):
+        return False
+
+
+def _refusal(out: Path) -> OptionError:
+    return OptionError("--out", f"{out} holds files that are not a pkm-dyn report (no {MARKER} of pkm-dyn); "
+                                "refusing to replace it: choose another folder or empty it")
+
+
+def check_out_folder(out: Path) -> None:
+    """Raise :class:`~pkm_dyn.errors.OptionError` (``--out``) unless a report can be published
+    at ``out``: it is absent, an empty folder or a pkm-dyn report, and the nearest existing folder
+    above it accepts new entries (probed with a temporary folder, removed at once: nothing is
+    left behind)."""
+    out = Path(out)
+    target = os.path.abspath(out)
+    try:
+        here = os.getcwd()
+    except OSError:
+        here = None
+    if here is not None and (here == target or here.startswith(target.rstrip(os.sep) + os.sep)):
+        raise OptionError("--out", f"{out} is the current folder or holds it; a report replaces its folder whole: "
+                                   "choose a subfolder")
+    if out.exists() or out.is_symlink():
+        if not out.is_dir():
+            raise OptionError("--out", f"{out} exists and is not a folder")
+        try:
+            empty = not any(out.iterdir())
+        except OSError as err:
+            raise OptionError("--out", f"{out}: cannot read it ({err.strerror or err})") from None
+        if not empty and not is_report_folder(out):
+            raise _refusal(out)
+    parent = Path(os.path.abspath(out)).parent  # "." and ".." resolved: renames need a real name
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise OptionError("--out", f"{out}: {parent} is not a folder")
+    try:
+        probe = tempfile.mkdtemp(prefix=".pkm-dyn-probe-", dir=parent)
+        os.rmdir(probe)
+    except OSError as err:
+        raise OptionError("--out", f"{out}: cannot create a report there ({parent}: {err.strerror or err})") from None
+
+
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def _publish(staging: Path, out: Path) -> None:
+    """Rename the complete folder ``staging`` to ``out``; an existing report at ``out`` (an
+    earlier or a concurrent run's) is renamed aside whole first, then removed."""
+    for _ in range(PUBLISH_ATTEMPTS):
+        try:
+            os.rename(staging, out)  # replaces an empty folder in one step
+            return
+        except OSError as err:
+            if err.errno not in (errno.ENOTEMPTY, errno.EEXIST, errno.ENOTDIR, errno.EISDIR):
+                raise
+        if not out.is_dir() or not is_report_folder(out):
+            if out.exists():
+                raise _refusal(out)
+            continue  # a concurrent run moved it away meanwhile
+        aside = Path(tempfile.mkdtemp(prefix=f".{out.name}.pkm-dyn-old-", dir=out.parent))
+        old = aside / "report"
+        try:
+            try:
+                os.rename(out, old)
+            except FileNotFoundError:
+                continue  # a concurrent run moved it first: try again
+            try:
+                os.rename(staging, out)
+                return
+            except OSError as err:
+                if err.errno not in (errno.ENOTEMPTY, errno.EEXIST):
+                    raise
+                # a concurrent run published between the two renames: its report is newer, retry
+            except BaseException:
+                # interrupted between the renames: put the old report back rather than leave none
+                if not out.exists() and old.exists():
+                    os.rename(old, out)
+                raise
+        finally:
+            shutil.rmtree(aside, ignore_errors=True)
+    raise PkmDynError(f"{out}: could not publish the report after {PUBLISH_ATTEMPTS} attempts (other runs keep "
+                      "replacing it)")
+
+
+def _write_files(run: ValidationRun, folder: Path, residuals: str, marker: str) -> dict[str, Path]:
+    """Every report file into ``folder`` (the staging folder); returns them by name."""
+    paths = {"residuals.json": folder / "residuals.json"}
+    paths["residuals.json"].write_text(residuals)
+    paths["timeseries.csv"] = write_csv(folder / "timeseries.csv", timeseries_columns(run))
+    paths["fig3_forces.png"] = folder / "fig3_forces.png"
     plot_fig3(run).savefig(paths["fig3_forces.png"], dpi=110)
-    paths["residuals.png"] = out_dir / "residuals.png"
+    paths["residuals.png"] = folder / "residuals.png"
     plot_residuals(run).savefig(paths["residuals.png"], dpi=110)
     if run.reactions is not None:
         columns = {"time [s]": run.reference.forces.time_s}
         columns.update(run.candidate.reactions.columns())
         columns.update(run.reference.reactions.columns())
-        paths["joint_reactions.csv"] = write_csv(out_dir / "joint_reactions.csv", columns)
-        paths["reaction_residuals.png"] = out_dir / "reaction_residuals.png"
+        paths["joint_reactions.csv"] = write_csv(folder / "joint_reactions.csv", columns)
+        paths["reaction_residuals.png"] = folder / "reaction_residuals.png"
         plot_reaction_residuals(run).savefig(paths["reaction_residuals.png"], dpi=110)
     if run.ablation:
-        paths["ablation.png"] = out_dir / "ablation.png"
+        paths["ablation.png"] = folder / "ablation.png"
         plot_ablation(run).savefig(paths["ablation.png"], dpi=110)
     # the reference model's full record: q, v, a of every tree joint, closure forces, residuals
-    paths["pinocchio_model.npz"] = out_dir / "pinocchio_model.npz"
+    paths["pinocchio_model.npz"] = folder / "pinocchio_model.npz"
     run.reference.save_npz(paths["pinocchio_model.npz"])
-    paths["pinocchio_model.csv"] = out_dir / "pinocchio_model.csv"
+    paths["pinocchio_model.csv"] = folder / "pinocchio_model.csv"
     run.reference.save_csv(paths["pinocchio_model.csv"])
-    paths["report.md"] = out_dir / "report.md"
+    paths["report.md"] = folder / "report.md"
     paths["report.md"].write_text(report_markdown(run))
+    paths[MARKER] = folder / MARKER
+    paths[MARKER].write_text(marker)
     return paths
+
+
+def write_report(run: ValidationRun, out_dir: Path, record: dict | None = None) -> dict[str, Path]:
+    """Write every report file into a temporary folder beside ``out_dir`` and rename it to
+    ``out_dir`` when complete (module docstring); return the files by name, under ``out_dir``.
+
+    ``record``: the ``run.json`` document (default :func:`run_record` without a command line).
+    Raises :class:`~pkm_dyn.errors.OptionError` for an ``out_dir`` that is not empty and not a
+    report, :class:`~pkm_dyn.errors.PkmDynError` naming the path for any other failure to write.
+    """
+    out = Path(out_dir)
+    target = Path(os.path.abspath(out))  # "." and ".." resolved: renames need a real name
+    check_out_folder(out)
+    record = run_record(run) if record is None else record
+    # both JSON documents are checked strict before anything is created
+    residuals = strict_json(residuals_json(run), out / "residuals.json")
+    marker = strict_json(record, out / MARKER)
+    staging: Path | None = None
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        staging = Path(tempfile.mkdtemp(prefix=f".{target.name}.pkm-dyn-tmp-", dir=target.parent))
+        staging.chmod(0o777 & ~_umask())  # mkdtemp's 0700 would hide the published report from others
+        paths = _write_files(run, staging, residuals, marker)
+        _publish(staging, target)
+        staging = None
+    except OSError as err:
+        where = err.filename or (staging if staging is not None else out)
+        raise PkmDynError(f"{where}: cannot write the report ({err.strerror or err}); {out} is unchanged") from None
+    finally:
+        if staging is not None:
+            shutil.rmtree(staging, ignore_errors=True)
+    return {name: out / path.name for name, path in paths.items()}

@@ -12,6 +12,8 @@ import numpy as np
 import pinocchio as pin
 
 from ..description import Description
+from ..errors import NonFiniteError, SampleError
+from ..finite import first_non_finite, require_finite
 from ..joint_reactions import JointReactions
 from ..results import ForceSeries, Progress
 from ..trajectory import TaskSamples
@@ -50,6 +52,38 @@ def solve_model(
     condition_number_bound: float = CONDITION_NUMBER_BOUND,
 ) -> PinocchioResult:
     """Solve ``samples`` on an already built closed-loop model (see :func:`solve`)."""
+    try:
+        return _solve_model(clm, samples, progress=progress, initial_positions=initial_positions,
+                            check_joint_limits=check_joint_limits, condition_number_bound=condition_number_bound)
+    except SampleError as error:
+        raise error.located(clm.description.sidecar_path) from None
+
+
+def _check_sample_finite(clm: ClosedLoopModel, ks, fs, sample: int, time_s: float) -> None:
+    """Raise :class:`NonFiniteError` when a sample's motion or forces hold an inf or NaN; names
+    the first tree joint whose generalized force overflowed (its body or one it carries)."""
+    for what, values in (("the tree velocity v", ks.v), ("the tree acceleration a", ks.a)):
+        require_finite(values[None, :], np.array([time_s]), what, first_sample=sample)
+    stacked = np.concatenate([fs.F_a, fs.F_c, fs.lambda_, fs.wrench_tree_A_K])
+    if first_non_finite(stacked[None, :]) is None:
+        return
+    tau = pin.rnea(clm.model, clm.model.createData(), ks.q, ks.v, ks.a)
+    bad = [clm.v_names[i] for i in np.flatnonzero(~np.isfinite(tau))]
+    where = f"the inverse dynamics rnea(q, v, a) at joint(s) {bad[:3]} (the bodies they carry)" if bad else \
+        "the closure forces and F_a, F_c"
+    raise NonFiniteError(sample, time_s, f"{where} are not finite (overflow or NaN): the masses, inertias, gravity or "
+                                         "motion are too large for double precision")
+
+
+def _solve_model(
+    clm: ClosedLoopModel,
+    samples: TaskSamples,
+    *,
+    progress: Progress | None,
+    initial_positions: Mapping[str, float] | None,
+    check_joint_limits: bool,
+    condition_number_bound: float,
+) -> PinocchioResult:
     description = clm.description
     n, f = samples.count, clm.dof
     if samples.position.shape[1] != f:
@@ -79,6 +113,8 @@ def solve_model(
     x_from = kin.task_values(q_from)
     q_guess = q_from
     t, x, xd, xdd = samples.time_s, samples.position, samples.velocity, samples.acceleration
+    for name, values in (("position", x), ("velocity", xd), ("acceleration", xdd)):
+        require_finite(values, t, f"the task {name}")
     for k in range(n):
         time_k = float(t[k])
         if k > 0:
@@ -89,8 +125,10 @@ def solve_model(
         ks = kin.solve(q_guess, x[k], xd[k], xdd[k], k, time_k, q_from=q_from, x_from=x_from)
         fs = dyn.solve(ks.q, ks.v, ks.a, ks.J, k, time_k,
                        process_wrench=None if process_samples is None else process_samples[k])
+        _check_sample_finite(clm, ks, fs, k, time_k)
         R_K[k], R_child[k], R_origin[k], R_rot[k], sensitivity_k = reactions.sample(kin.data, fs.lambda_, fs.nullspace_lambda)
         R_sensitivity = np.maximum(R_sensitivity, sensitivity_k)
+        require_finite(R_K[k][None], np.array([time_k]), "the joint reactions", first_sample=k)
         Q[k], V[k], Acc[k] = ks.q, ks.v, ks.a
         F_a[k], F_c[k], lam[k], wrench[k] = fs.F_a, fs.F_c, fs.lambda_, fs.wrench_tree_A_K
         res["closure_position"][k] = ks.position_residual
@@ -171,6 +209,8 @@ def solve(
         SingularityError: K or [S J^T] has a condition number over ``condition_number_bound``.
         KinematicsError: a residual floor failed at a well-conditioned pose (sample, time,
             residual, floor; see :func:`~pkm_dyn.pinocchio_model.kinematics.rate_floors`).
+        NonFiniteError: the motion or the forces of a sample overflowed (sample, time, joint).
+            Every sample error names the description's sidecar file.
     """
     if isinstance(mechanism, ClosedLoopModel):
         if use_armature is not None and use_armature != mechanism.use_armature:

@@ -14,11 +14,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..description import Description
+from ..errors import SampleError
+from ..finite import require_finite
 from ..joint_reactions import JointReactions
 from ..results import ForceSeries, Progress
 from ..trajectory import TaskSamples
 from .chains import ScrewModel, compile_description
 from .dynamics import PaperAssumptions, dynamic_bodies, generalized_forces, gravity_wrench, inertial_wrench
+from .indeterminacy import owner_indeterminacy, sample_configuration
 from .kinematics import MAX_CONDITION_NUMBER, Configuration, Motion, body_adjoint, body_motion, check_home, \
     configuration, motion_from_joints, motion_from_task, partial_screws
 from .loads import external_wrench_A_K
@@ -63,6 +66,9 @@ class ScrewResult:
         limb_wrenches_A_K: each limb's wrench on the platform about A in K' (N, limbs, 6).
         platform_balance_residual: max |sum of the limbs' wrenches + platform bodies' wrenches +
             process wrench| per sample (N,) [N, N m] (zero up to round-off: a check).
+        indeterminate_constraints: the F_c channels (virtual joint names) whose values depend on
+            the choice of ``body_owners`` (statically indeterminate), from the screw method's
+            own analysis (:mod:`.indeterminacy`); ``indeterminacy_note`` says so in a sentence.
     """
 
     forces: ForceSeries
@@ -93,6 +99,8 @@ class ScrewResult:
     external_wrench_A_K: np.ndarray | None = None
     limb_wrenches_A_K: np.ndarray | None = None
     platform_balance_residual: np.ndarray | None = None
+    indeterminate_constraints: tuple[str, ...] = ()
+    indeterminacy_note: str = ""
 
     @property
     def max_condition_number(self) -> float:
@@ -105,6 +113,15 @@ class ScrewResult:
 
 def _dynamics(model: ScrewModel, config: Configuration, motion: Motion, assumptions: PaperAssumptions,
               time_s: np.ndarray, description: Description, task: TaskSamples | None) -> ScrewResult:
+    # an overflow (a mass of 1e300 under a gravity of 1e308) is not left to a RuntimeWarning:
+    # each body's results are checked right below and an inf or NaN is a NonFiniteError that
+    # names the body, the sample and its time
+    with np.errstate(over="ignore", invalid="ignore"):
+        return _dynamics_checked(model, config, motion, assumptions, time_s, description, task)
+
+
+def _dynamics_checked(model: ScrewModel, config: Configuration, motion: Motion, assumptions: PaperAssumptions,
+                      time_s: np.ndarray, description: Description, task: TaskSamples | None) -> ScrewResult:
     count = time_s.shape[0]
     bodies, inertias = dynamic_bodies(model, assumptions)
     screws, wrenches, twists, accelerators, loads = [], [], [], [], []
@@ -112,6 +129,10 @@ def _dynamics(model: ScrewModel, config: Configuration, motion: Motion, assumpti
         twist_L, accelerator_L = body_motion(model, config, motion, body)
         wrench_L = inertial_wrench(inertia, twist_L, accelerator_L) + gravity_wrench(
             body, config.link_R[:, body.link_index], description.gravity_m_s2)
+        require_finite(twist_L, time_s, f"body {body.link!r}: its twist")
+        require_finite(accelerator_L, time_s, f"body {body.link!r}: its accelerator")
+        require_finite(wrench_L, time_s, f"body {body.link!r} (mass {body.mass_kg:.6g} kg): its inertial + gravity "
+                                         "wrench (Eqs. 6-7)")
         screws.append(partial_screws(model, config, body))
         wrenches.append(wrench_L)
         twists.append(twist_L)
@@ -121,13 +142,16 @@ def _dynamics(model: ScrewModel, config: Configuration, motion: Motion, assumpti
     # Eq. (8) with the process wrench's virtual work: T_p = W^-T A in K'
     external = external_wrench_A_K(model, config, time_s)
     F -= np.einsum("nik,ni->nk", config.W_invT_A, external)
+    require_finite(F, time_s, "the generalized forces F = (F_a; F_c) (Eq. 10)")
     joint_forces = F.copy()  # what the joints transmit: F_a less the armature term
     limb_w = limb_wrenches(model, config, joint_forces, loads)
     reactions = joint_reactions(model, config, joint_forces, loads, time_s)
     balance = np.abs(platform_residual(model, limb_w, loads, external)).max(axis=1)
+    require_finite(reactions.wrench_K, time_s, "the joint reactions")
     f = model.dof
     if not assumptions.neglect_armature:
         F[:, :f] += model.armature * motion.qddot[:, :f]
+    require_finite(F, time_s, "the generalized forces F = (F_a; F_c) with the armature (Eq. 10)")
 
     n = len(model.joint_names)
     rates, accelerations = np.zeros((count, n)), np.zeros((count, n))
@@ -148,6 +172,7 @@ def _dynamics(model: ScrewModel, config: Configuration, motion: Motion, assumpti
     closure_velocity, task_velocity = velocity_residuals(model, q, rates, None if task is None else task.velocity)
     constraint_twist = np.abs(np.einsum("nik,ni->nk", config.W[:, :, f:], motion.platform_twist_K)).max(
         axis=1, initial=0.0)
+    indeterminacy = owner_indeterminacy(model, sample_configuration(config))
     forces = ForceSeries(
         solver="screw", mechanism=description.name, time_s=np.asarray(time_s, dtype=float), F_a=F[:, :f],
         F_c=F[:, f:], actuator_names=tuple(description.actuated_joints),
@@ -168,6 +193,7 @@ def _dynamics(model: ScrewModel, config: Configuration, motion: Motion, assumpti
         task_velocity_residual=task_velocity, constraint_twist_residual=constraint_twist,
         reactions=reactions, external_wrench_A_K=external, limb_wrenches_A_K=np.stack(limb_w, axis=1),
         platform_balance_residual=balance,
+        indeterminate_constraints=indeterminacy.constraints, indeterminacy_note=indeterminacy.note,
     )
 
 
@@ -190,13 +216,22 @@ def solve(description: Description, samples: TaskSamples, *, assumptions: PaperA
         WorkspaceError: a sample's pose is unreachable, its loops do not close to
             ``position.RESIDUAL_TOL``, or a joint leaves its URDF limits (names the sample and time).
         SingularityError: a singular ``W``, ``J_i`` or task matrix (sample, time, condition).
+        NonFiniteError: an intermediate result (a body's wrench, F) overflowed (sample, time,
+            body). Every sample error names the description's sidecar file.
     """
     model = model if model is not None else compile_description(description)
     check_home(model, max_condition_number)
-    q = solve_positions(model, samples, progress=progress)
-    config = configuration(model, q, samples.time_s, max_condition_number)
-    motion = motion_from_task(model, config, samples.velocity, samples.acceleration)
-    result = _dynamics(model, config, motion, assumptions, samples.time_s, description, samples)
+    try:
+        for name in ("position", "velocity", "acceleration"):
+            require_finite(getattr(samples, name), samples.time_s, f"the task {name}")
+        q = solve_positions(model, samples, progress=progress)
+        config = configuration(model, q, samples.time_s, max_condition_number)
+        motion = motion_from_task(model, config, samples.velocity, samples.acceleration)
+        require_finite(motion.platform_twist_K, samples.time_s, "the platform twist $t (Eq. 1)")
+        require_finite(motion.platform_accelerator_K, samples.time_s, "the platform accelerator Acc (Eq. 1)")
+        result = _dynamics(model, config, motion, assumptions, samples.time_s, description, samples)
+    except SampleError as error:
+        raise error.located(description.sidecar_path) from None
     if progress is not None:
         progress(samples.count, samples.count)
     return result
@@ -220,9 +255,12 @@ def solve_joint_state(description: Description, positions: np.ndarray, velocitie
     model = model if model is not None else compile_description(description)
     q = np.atleast_2d(np.asarray(positions, dtype=float))
     times = np.zeros(q.shape[0]) if time_s is None else np.asarray(time_s, dtype=float)
-    config = configuration(model, q, times, max_condition_number, use_task=False)
-    motion = motion_from_joints(model, config, np.atleast_2d(velocities), np.atleast_2d(accelerations))
-    return _dynamics(model, config, motion, assumptions, times, description, None)
+    try:
+        config = configuration(model, q, times, max_condition_number, use_task=False)
+        motion = motion_from_joints(model, config, np.atleast_2d(velocities), np.atleast_2d(accelerations))
+        return _dynamics(model, config, motion, assumptions, times, description, None)
+    except SampleError as error:
+        raise error.located(description.sidecar_path) from None
 
 
 __all__ = ["ScrewResult", "solve", "solve_joint_state"]
