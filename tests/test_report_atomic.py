@@ -24,7 +24,7 @@ from pkm_dyn.harness.harness import run_validation
 from .conftest import REPO, TRIMULE_DIR, TRIMULE_SPEC
 
 REPORT_FILES = {"residuals.json", "run.json", "timeseries.csv", "fig3_forces.png", "residuals.png", "report.md",
-                "pinocchio_model.npz", "pinocchio_model.csv"}
+                "pinocchio_model.npz", "pinocchio_model.csv", "joint_reactions.csv", "reaction_residuals.png"}
 
 
 @pytest.fixture(autouse=True)
@@ -39,7 +39,7 @@ def quick_plots(monkeypatch: pytest.MonkeyPatch) -> None:
         figure.subplots().plot([0, 1], [0, 1])
         return figure
 
-    for name in ("plot_fig3", "plot_residuals", "plot_ablation"):
+    for name in ("plot_fig3", "plot_residuals", "plot_ablation", "plot_reaction_residuals"):
         monkeypatch.setattr(report, name, tiny)
 
 

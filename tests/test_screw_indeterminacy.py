@@ -96,3 +96,11 @@ def test_the_harness_fails_when_the_solvers_disagree(monkeypatch: pytest.MonkeyP
     doc = json.loads((out / "residuals.json").read_text())
     assert doc["passed"] is False and doc["indeterminacy"]["agree"] is False
     assert doc["indeterminacy"]["disagreement"] == message
+
+
+def test_two_screw_side_criteria_agree(shared) -> None:
+    # the owner-choice criterion (partial screws) and the joint-reaction null space
+    # (pkm_dyn/screw/reactions.py) are two analyses of the same method: they name the same channels
+    _, _, result = shared
+    assert result.reactions is not None
+    assert set(result.reactions.indeterminate_constraints) == set(result.indeterminate_constraints) == {"Mc", "Fs2"}

@@ -84,6 +84,14 @@ class ReactionComparison:
                 "not_compared_missing": list(self.skipped)}
 
 
+def _norm(vectors: np.ndarray) -> np.ndarray:
+    """2-norm over the last axis, scaled by the largest entry first: loads near 1e300 N are
+    finite, their squares are not."""
+    scale = np.abs(vectors).max(axis=-1, keepdims=True)
+    safe = np.where(scale > 0.0, scale, 1.0)
+    return scale[..., 0] * np.linalg.norm(vectors / safe, axis=-1)
+
+
 def compare_reactions(reference: JointReactions, candidate: JointReactions, threshold_rel: float,
                       length_scale_m: float = 1.0) -> ReactionComparison:
     """Compare the joints both records hold (same name and kind), in the reference's order."""
@@ -95,8 +103,8 @@ def compare_reactions(reference: JointReactions, candidate: JointReactions, thre
     ref = reference.wrench_K[:, common]
     cand = candidate.wrench_K[:, [candidate.index(reference.joints[j].name) for j in common]]
     residual = cand - ref
-    peak_f = np.linalg.norm(ref[..., :3], axis=-1).max(axis=0, initial=0.0)
-    peak_m = np.linalg.norm(ref[..., 3:], axis=-1).max(axis=0, initial=0.0)
+    peak_f = _norm(ref[..., :3]).max(axis=0, initial=0.0)
+    peak_m = _norm(ref[..., 3:]).max(axis=0, initial=0.0)
     largest_f = float(peak_f.max(initial=0.0))
     floor_f = PEAK_FLOOR_FRACTION * max(largest_f, float(peak_m.max(initial=0.0)) / length_scale_m)
     floor_m = PEAK_FLOOR_FRACTION * max(largest_f * length_scale_m, float(peak_m.max(initial=0.0)))
