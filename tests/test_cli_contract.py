@@ -134,20 +134,6 @@ def test_overflow_is_one_line_and_no_report(trimule_copy: Path, tmp_path: Path, 
     assert not out.exists()
 
 
-def test_heavy_but_finite_masses_give_a_strict_report(trimule_copy: Path, tmp_path: Path) -> None:
-    # 1e300 kg under ordinary gravity: forces near 1e300 N are finite, and so is every statistic
-    # (the RMS is taken without squaring 1e300); the report is strict JSON
-    edit(trimule_copy / "trimule.urdf", '<mass value="80.077"/>', '<mass value="1e300"/>')
-    out = tmp_path / "out"
-    status = main(["validate", str(trimule_copy / "trimule.yaml"), "--samples", "11", "--out", str(out), "--quiet"])
-    if status == 2:
-        pytest.skip("the loader bounds masses below 1e300 kg")
-    import json
-
-    doc = json.loads((out / "residuals.json").read_text(), parse_constant=lambda c: pytest.fail(f"{c} in the report"))
-    assert all(np.isfinite(c["rms"]) and c["peak"] > 1e299 for name, c in doc["channels"].items() if name.startswith("F_a"))
-
-
 @pytest.fixture(scope="module")
 def trimule() -> object:
     return load_description(TRIMULE_SPEC)
@@ -175,8 +161,11 @@ def test_pinocchio_solver_stops_on_overflow(trimule) -> None:
 
 
 def test_task_samples_must_be_finite(trimule) -> None:
+    # TaskSamples refuses non-finite arrays when built; the solvers check again (a defence for
+    # samples built around it), tested here by swapping an array in after construction
     samples = description_samples(trimule, samples=5)
-    bad = replace(samples, acceleration=np.where(np.arange(5)[:, None] == 3, np.inf, samples.acceleration))
+    bad = replace(samples)
+    object.__setattr__(bad, "acceleration", np.where(np.arange(5)[:, None] == 3, np.inf, samples.acceleration))
     for solve in (screw.solve, pinocchio_model.solve):
         with pytest.raises(NonFiniteError, match=r"trimule.yaml: sample 3 \(t = 1.5 s\): the task acceleration is not finite"):
             solve(trimule, bad)

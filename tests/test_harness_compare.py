@@ -65,6 +65,14 @@ def test_peaks_and_scales_are_the_references() -> None:
         assert c.rms == pytest.approx(np.sqrt(np.mean(stacked[:, k] ** 2)))
 
 
+def test_statistics_of_huge_forces_stay_finite() -> None:
+    # forces near 1e300 N are finite doubles, their squares are not: the RMS is taken scaled
+    F_a, F_c = reference_forces()
+    ref, cand = series(1e297 * F_a, 1e297 * F_c), series(1.5e297 * F_a, 1.5e297 * F_c, "screw")
+    for c in compare(ref, cand, 1e-8).channels:
+        assert np.isfinite(c.rms) and np.isfinite(c.max_rel) and c.max_rel == pytest.approx(0.5)
+
+
 def test_disagreeing_indeterminacy_fails_the_verdict() -> None:
     F_a, F_c = reference_forces()
     ref, cand = series(F_a, F_c), series(F_a.copy(), F_c.copy(), "screw")
