@@ -192,10 +192,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     argv = sys.argv[1:] if argv is None else list(argv)
-    try:
-        args = parser.parse_args(argv)
-    except SystemExit as done:  # --help, or a one-line usage error (_Parser.error)
-        return int(done.code or 0) if not isinstance(done.code, str) else 2
+    args = parser.parse_args(argv)  # --help, --version, or a usage error in one line: SystemExit
     args.argv = argv
     try:
         return int(args.run(args))

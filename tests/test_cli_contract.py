@@ -57,7 +57,6 @@ def no_solver(monkeypatch: pytest.MonkeyPatch) -> list[str]:
     ("--duration", "1e9", "--duration: 1e+09 s is outside"),
     ("--duration", "nan", "--duration: must be a finite number of seconds"),
     ("--duration", "inf", "--duration: must be a finite number of seconds"),
-    ("--samples", "many", "argument --samples: invalid int value"),
 ])
 def test_option_bounds_blame_the_option(option: str, value: str, fragment: str, tmp_path: Path, no_solver: list[str],
                                         capsys: pytest.CaptureFixture[str]) -> None:
@@ -69,6 +68,16 @@ def test_option_bounds_blame_the_option(option: str, value: str, fragment: str, 
 
 # the loader refuses some values itself (NaN, fewer than 2 samples) and names them its way
 # ("trajectory: 'duration_s' ..."); the harness's bounds name the key path
+def test_a_malformed_option_is_one_line(tmp_path: Path, no_solver: list[str],
+                                        capsys: pytest.CaptureFixture[str]) -> None:
+    # argparse's own refusals (exit 2 by SystemExit, as --help and --version exit 0) in one line
+    with pytest.raises(SystemExit) as done:
+        main(["validate", str(TRIMULE_SPEC), "--samples", "many", "--out", str(tmp_path / "out")])
+    assert done.value.code == 2
+    assert "pkm-dyn validate: argument --samples: invalid int value: 'many'" in one_line_error(capsys)
+    assert no_solver == [] and list(tmp_path.iterdir()) == []
+
+
 @pytest.mark.parametrize("old, new, fragment", [
     ("duration_s: 2.0", "duration_s: 1.0e-200", r"trajectory\.duration_s: 1e-200 s is outside"),
     ("duration_s: 2.0", "duration_s: .nan", r"trajectory(\.|: ')duration_s"),
