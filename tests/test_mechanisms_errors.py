@@ -51,7 +51,7 @@ def test_actuator_missing(tmp_path: Path) -> None:
     def edit(data: dict) -> None:
         data["actuated_joints"].remove("L6_P")
         data["task_coordinates"].pop()
-        data["trajectory"] = None
+        del data["trajectory"]
 
     with pytest.raises(DescriptionError, match=re.escape("5 actuated joints + 0 virtual joints = 5; they must number six")):
         load_description(_broken(tmp_path, "stewart", edit))

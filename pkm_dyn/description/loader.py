@@ -1,6 +1,7 @@
 """Load a mechanism description: a URDF spanning tree plus a YAML sidecar beside it.
 
-The sidecar holds what a URDF cannot (see ``urdf/README.md`` for every key): closures, actuated
+The sidecar holds what a URDF cannot (every key is in the published schema
+``pkm_dyn/description/sidecar.schema.json``, checked first; the README's sidecar table): closures, actuated
 joints, platform and reference point A, task coordinates, virtual joints, gravity, an assembled
 home configuration, and the task trajectory. Every name is checked against the URDF and every
 inconsistency raises :class:`~pkm_dyn.errors.DescriptionError` naming the file and element.
@@ -12,12 +13,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from ..errors import DescriptionError, PkmDynError
 from .catalog import find_description, looks_like_name
 from .loads import ExternalLoads, parse_payload, parse_process_wrench, parse_transmissions
 from .model import Closure, Description, Joint, Limb, Link, TaskCoordinate, VirtualJoint
+from .safe_yaml import read_yaml
+from .schema import check_sidecar
 from .transforms import rotation_log
 from .tree import depth_first_joints, link_placements, path_joints
 from .skeleton import check_no_placeholder
@@ -27,15 +29,6 @@ from .xacro import is_xacro, robot_stem, urdf_text
 #: Home closure tolerance of the loader's check [m, rad]. Loose on purpose: it catches a home
 #: configuration that is wrong, not one rounded to printed digits; the solvers refine it.
 HOME_CLOSURE_TOL = 1e-6
-
-SIDECAR_KEYS = {
-    "name", "urdf", "base_link", "platform", "gravity_m_s2", "actuated_joints", "armature",
-    "closures", "limbs", "body_owners", "s_joint_bodies", "task_coordinates", "trajectory",
-    "home", "notes", "payload", "process_wrench", "transmission",
-}
-REQUIRED_KEYS = ("platform", "actuated_joints", "closures", "limbs", "task_coordinates", "home")
-CLOSURE_TYPES = ("point", "weld")
-VIRTUAL_TYPES = ("revolute", "prismatic")
 
 
 def resolve_spec(spec: str | Path) -> tuple[Path, Path]:
@@ -105,25 +98,13 @@ def _list(source: str, value: Any, what: str) -> list:
 
 
 def _read_sidecar(path: Path) -> dict:
-    source = str(path)
-    try:
-        text = path.read_text()
-    except OSError as err:
-        raise DescriptionError(source, f"cannot read sidecar: {err.strerror}") from err
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        raise DescriptionError(source, f"malformed YAML: {err}") from err
-    if not isinstance(data, Mapping):
-        raise DescriptionError(source, "the sidecar must be a YAML mapping")
-    check_no_placeholder(source, data)  # a `pkm-dyn init` skeleton not filled in: say so first
-    unknown = sorted(set(data) - SIDECAR_KEYS)
-    if unknown:
-        raise DescriptionError(source, f"unknown sidecar key(s) {unknown}; known keys: {sorted(SIDECAR_KEYS)}")
-    for key in REQUIRED_KEYS:
-        if key not in data:
-            raise DescriptionError(source, f"missing required key {key!r}")
-    return dict(data)
+    """The sidecar's data, read safely (:mod:`.safe_yaml`), free of `pkm-dyn init` placeholders,
+    and checked against the published schema (:mod:`.schema`): every key known, of the right
+    type, shape and range."""
+    document = read_yaml(path)
+    check_no_placeholder(str(path), document.data)  # a `pkm-dyn init` skeleton not filled in: say so first
+    check_sidecar(document.data, str(path), document.positions)
+    return dict(document.data)
 
 
 def load_description(spec: str | Path, *, check_home: bool = True) -> Description:
@@ -207,9 +188,7 @@ def load_description(spec: str | Path, *, check_home: bool = True) -> Descriptio
         name = str(item.get("name", f"closure{index}"))
         if name in closures:
             raise DescriptionError(sc, f"closure {name!r} is defined twice")
-        ctype = item.get("type")
-        if ctype not in CLOSURE_TYPES:
-            raise DescriptionError(sc, f"closure {name!r}: unknown type {ctype!r} (use 'point' for a 3D point closure or 'weld' for a 6D weld)")
+        ctype = item["type"]  # 'point' or 'weld' (the schema)
         frame1 = need_link(item.get("frame1"), f"closure {name!r} frame1")
         frame2 = need_link(item.get("frame2"), f"closure {name!r} frame2")
         if body_of(frame2) != platform_body:
@@ -226,9 +205,6 @@ def load_description(spec: str | Path, *, check_home: bool = True) -> Descriptio
     used_closures: set[str] = set()
     for index, item in enumerate(raw_limbs):
         item = _mapping(sc, item, f"limbs[{index}]")
-        unknown = sorted(set(item) - {"name", "closure", "virtual_joints"})
-        if unknown:
-            raise DescriptionError(sc, f"limbs[{index}]: unknown key(s) {unknown}")
         name = str(item.get("name", f"limb{index + 1}"))
         closure_name = item.get("closure")
         if closure_name is not None:
@@ -244,9 +220,7 @@ def load_description(spec: str | Path, *, check_home: bool = True) -> Descriptio
         for vindex, vitem in enumerate(_list(sc, item.get("virtual_joints"), f"limb {name!r} virtual_joints")):
             vitem = _mapping(sc, vitem, f"limb {name!r} virtual_joints[{vindex}]")
             vname = str(vitem.get("name", f"{name}_virtual{vindex + 1}"))
-            vtype = vitem.get("type")
-            if vtype not in VIRTUAL_TYPES:
-                raise DescriptionError(sc, f"limb {name!r} virtual joint {vname!r}: type {vtype!r} is not 'revolute' or 'prismatic'")
+            vtype = vitem["type"]  # 'revolute' or 'prismatic' (the schema)
             vlink = need_link(vitem.get("link"), f"limb {name!r} virtual joint {vname!r} link")
             axis = _unit(sc, vitem.get("axis"), f"limb {name!r} virtual joint {vname!r} axis")
             point = _vector(sc, vitem.get("point_m", [0.0, 0.0, 0.0]), 3, f"limb {name!r} virtual joint {vname!r} point_m")
