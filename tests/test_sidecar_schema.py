@@ -3,6 +3,7 @@ Schema, it accepts every shipped sidecar, it refuses every unknown key at every 
 nearest valid key, and its messages are one line naming the key path and line."""
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import Any
 
@@ -271,3 +272,67 @@ def test_schema_ships_with_the_package() -> None:
     assert resources.files("pkm_dyn.description").joinpath("sidecar.schema.json").is_file()
     text = (REPO / "pyproject.toml").read_text()
     assert '"pkm_dyn.description" = ["sidecar.schema.json"]' in text
+
+
+def _readme_sidecar_table() -> dict[str, str]:
+    """{key: row text} of the README's sidecar table (section '2. The sidecar')."""
+    text = (REPO / "README.md").read_text()
+    section = text.split("### 2. The sidecar", 1)[1].split("\n### ", 1)[0]
+    rows = {}
+    for line in section.splitlines():
+        match = re.match(r"^\| `([A-Za-z0-9_]+)`[^|]*\|(.*)\|\s*$", line)
+        if match:
+            rows[match.group(1)] = line
+    assert rows, "the README's sidecar table was not found"
+    return rows
+
+
+def _schema_keys(schema: Any, chain: tuple[str, ...] = ()):
+    """(chain of property names from the top, name) for every property at every depth, with the
+    enum values of each property as (chain, value)."""
+    if isinstance(schema, dict):
+        if "$ref" in schema:
+            yield from _schema_keys(_resolve(schema["$ref"]), chain)
+        for name, sub in schema.get("properties", {}).items():
+            yield chain, name
+            for value in sub.get("enum", []):
+                yield chain + (name,), value
+            yield from _schema_keys(sub, chain + (name,))
+        for key in ("items", "additionalProperties"):
+            if isinstance(schema.get(key), dict):
+                yield from _schema_keys(schema[key], chain)
+        for branch in schema.get("allOf", []):
+            yield from _schema_keys(branch.get("then", {}), chain)
+
+
+def _mentions(text: str, word: str) -> bool:
+    return re.search(rf"(?<![A-Za-z0-9_]){re.escape(word)}(?![A-Za-z0-9_])", text) is not None
+
+
+def test_readme_table_rows_are_the_schema_keys() -> None:
+    """Every top-level key of the schema has a row, and every row names a key of the schema."""
+    rows = _readme_sidecar_table()
+    top = set(sidecar_schema()["properties"])
+    everywhere = {name for _, name in _schema_keys(sidecar_schema())}
+    assert top - set(rows) == set(), "schema keys without a README row"
+    assert set(rows) - everywhere == set(), "README rows naming no schema key"
+
+
+def test_readme_table_mentions_every_nested_key_and_choice() -> None:
+    """Each key below the top (and each enum choice, e.g. a trajectory type) is named in the row
+    of one of the keys above it (a virtual joint's point_m in the virtual_joints row)."""
+    rows = _readme_sidecar_table()
+    for chain, name in _schema_keys(sidecar_schema()):
+        if not chain:
+            continue
+        text = " ".join(rows.get(key, "") for key in chain)
+        assert _mentions(text, str(name)), f"{'.'.join(chain)}.{name} is not in the README rows of {list(chain)}"
+
+
+@pytest.mark.parametrize("path", SIDECARS, ids=lambda p: p.name)
+def test_shipped_sidecars_name_the_schema_for_editors(path: Path) -> None:
+    """Line 1 is the yaml-language-server modeline, and its relative path reaches the schema."""
+    first = path.read_text().splitlines()[0]
+    assert first.startswith("# yaml-language-server: $schema=")
+    target = (path.parent / first.split("$schema=", 1)[1]).resolve()
+    assert target == (REPO / "pkm_dyn" / "description" / "sidecar.schema.json").resolve()
