@@ -14,11 +14,11 @@ from .conftest import edit
 CASES = {
     "malformed XML": ("trimule.urdf", '<link name="sleeve">', '<link name="sleeve"', "malformed XML"),
     "missing link": ("trimule.yaml", "platform: {link: platform,", "platform: {link: platfrom,",
-                     "platform.link: link/frame 'platfrom' is not in trimule.urdf"),
+                     "platform.link: link/frame 'platfrom' is not in trimule.urdf (did you mean 'platform'?)"),
     "missing frame": ("trimule.yaml", "frame1: L2_S_rod", "frame1: L2_S_road",
                       "closure 'S2' frame1: link/frame 'L2_S_road' is not in trimule.urdf"),
     "missing joint": ("trimule.yaml", "actuated_joints: [L1_P, L2_P, L3_P]", "actuated_joints: [L1_P, L2_P, L3_PP]",
-                      "actuated_joints: joint 'L3_PP' is not in trimule.urdf"),
+                      "actuated_joints: joint 'L3_PP' is not in trimule.urdf (did you mean 'L3_P'?)"),
     "fixed actuated joint": ("trimule.yaml", "actuated_joints: [L1_P, L2_P, L3_P]",
                              "actuated_joints: [L1_P, L2_P, A_frame]", "joint 'A_frame' is fixed"),
     "unknown closure type": ("trimule.yaml", "{name: S3, type: point,", "{name: S3, type: ball,",

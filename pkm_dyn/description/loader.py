@@ -8,7 +8,8 @@ inconsistency raises :class:`~pkm_dyn.errors.DescriptionError` naming the file a
 """
 from __future__ import annotations
 
-from collections.abc import Mapping
+import difflib
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -97,6 +98,12 @@ def _list(source: str, value: Any, what: str) -> list:
     return value
 
 
+def _did_you_mean(name: Any, names: Iterable[str]) -> str:
+    """`` (did you mean 'platform'?)`` for the URDF name nearest a misspelt one, else ``''``."""
+    close = difflib.get_close_matches(name, list(names), n=1, cutoff=0.6) if isinstance(name, str) else []
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
 def _read_sidecar(path: Path) -> dict:
     """The sidecar's data, read safely (:mod:`.safe_yaml`), free of `pkm-dyn init` placeholders,
     and checked against the published schema (:mod:`.schema`): every key known, of the right
@@ -131,12 +138,12 @@ def load_description(spec: str | Path, *, check_home: bool = True) -> Descriptio
 
     def need_link(name: Any, what: str) -> str:
         if not isinstance(name, str) or name not in links:
-            raise DescriptionError(sc, f"{what}: link/frame {name!r} is not in {urdf_path.name}")
+            raise DescriptionError(sc, f"{what}: link/frame {name!r} is not in {urdf_path.name}{_did_you_mean(name, links)}")
         return name
 
     def need_joint(name: Any, what: str) -> Joint:
         if not isinstance(name, str) or name not in joints:
-            raise DescriptionError(sc, f"{what}: joint {name!r} is not in {urdf_path.name}")
+            raise DescriptionError(sc, f"{what}: joint {name!r} is not in {urdf_path.name}{_did_you_mean(name, joints)}")
         return joints[name]
 
     by_child = {j.child: j for j in joints.values()}
