@@ -257,3 +257,15 @@ def test_a_singular_pose_reached_later_is_a_singularity_error() -> None:
     error = caught.value
     assert error.sample > 0
     assert error.time_s == pytest.approx(samples.time_s[error.sample]) and "condition number" in str(error)
+
+
+def test_home_open_within_the_loader_tolerance_is_closed_first(trimule_copy: Path) -> None:
+    """A home closed only to the loader's tolerance (an actuator 6.5e-8 m off, inside
+    HOME_CLOSURE_TOL = 1e-6 m) is refined before the continuation: the trajectory is still
+    solved, onto the closed-form positions. (Found by tests/test_sidecar_fuzz.py: the gap was
+    taken for a jump off the assembly branch and the first sample declared unreachable.)"""
+    edit(trimule_copy / "trimule.yaml", "L1_P: 1.0869747744986022", "L1_P: 1.0869748392873475")
+    description = load_description(trimule_copy / "trimule.yaml")
+    samples = description_samples(description, samples=5)
+    q = solve_positions(compile_description(description), samples)
+    _check_closed_form(description, q, samples.position)

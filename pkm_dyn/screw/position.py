@@ -351,6 +351,11 @@ def solve_positions(model: ScrewModel, samples: TaskSamples,
     home = model.description.home_vector()
     R0, p0 = link_placements(model, home[None, :])
     x_home = np.einsum("ki,ki->k", p0[0, model.task_links], model.task_axes_K)
+    # the loader accepts a home closed to HOME_CLOSURE_TOL (1e-6); close it to RESIDUAL_TOL at its
+    # own task position first, or the branch check would take that gap for a jump off the branch
+    closed, converged, _ = _newton(model, home[None, :], x_home[None, :])
+    if converged[0]:
+        home = closed[0]
     chord = x[0] - x_home
     home_rate = joint_rates_from_task(model, home[None, :], chord[None, :])[0]
     reached = _continuation(model, home, home_rate, x_home, chord, x[0], chord, 1.0)
