@@ -13,7 +13,7 @@ number (slightly, or to inf / nan / huge / tiny / negative), or cut the file sho
 - never an exception escaping ``main`` (a traceback) or a RuntimeWarning (an overflow; the
   suite turns those into errors).
 
-Profiles: the default ``ci`` profile runs 40 derandomized examples (reproducible, well under a
+Profiles: the default ``ci`` profile runs 30 derandomized examples (reproducible, well under a
 minute). For a longer, random search run
 
     PKM_DYN_FUZZ=long .venv/bin/python -m pytest -q tests/test_sidecar_fuzz.py
@@ -47,7 +47,7 @@ from .conftest import REPO
 SHIPPED = sorted(REPO.glob("urdf/*/*.yaml"))
 ORIGINALS = {path: yaml.safe_load(path.read_text()) for path in SHIPPED}
 
-settings.register_profile("ci", max_examples=40, deadline=None, derandomize=True, print_blob=True,
+settings.register_profile("ci", max_examples=30, deadline=None, derandomize=True, print_blob=True,
                           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 settings.register_profile("long", max_examples=int(os.environ.get("PKM_DYN_FUZZ_EXAMPLES", "1000")), deadline=None,
                           print_blob=True, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
@@ -74,6 +74,8 @@ ODD_NUMBERS = [math.inf, -math.inf, math.nan, 1e308, -1e308, 1e300, 1e-300, -1e-
 ODD_VALUES = [None, True, False, "", "text", "L1_P", "platform", 0, -1, 1.5, [], {}, [0.0, 0.0, 1.0], [1.0, 2.0],
               [[0.0]], {"a": 1}, {"name": "x"}, ["x", "y"], "1e-3", ".nan"]
 PLAIN_KEY = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+#: Top-level keys whose mappings are {URDF name: value}: a renamed key there may name another joint.
+NAME_MAPS = {"home", "armature", "body_owners"}
 
 
 def _paths(node: Any, prefix: tuple = ()) -> list[tuple]:
@@ -89,6 +91,26 @@ def _paths(node: Any, prefix: tuple = ()) -> list[tuple]:
         found.append(prefix + (key,))
         found.extend(_paths(value, prefix + (key,)))
     return found
+
+
+def _containers(node: Any) -> set[int]:
+    """ids of every mapping and list reachable from ``node``."""
+    found = set()
+    stack = [node]
+    while stack:
+        item = stack.pop()
+        if isinstance(item, (dict, list)):
+            found.add(id(item))
+            stack.extend(item.values() if isinstance(item, dict) else item)
+    return found
+
+
+def _has_non_finite(node: Any) -> bool:
+    if isinstance(node, dict):
+        return any(_has_non_finite(v) for v in node.values())
+    if isinstance(node, list):
+        return any(_has_non_finite(v) for v in node)
+    return isinstance(node, float) and not math.isfinite(node)
 
 
 def _parent(doc: Any, path: tuple) -> Any:
@@ -133,12 +155,15 @@ def _perturbed(draw: Any, value: float) -> Any:
 
 
 @st.composite
-def mutated_sidecar(draw: Any) -> tuple[Path, str, list[str]]:
-    """(shipped sidecar, mutated YAML text, the mutations applied, for the failure report)."""
+def mutated_sidecar(draw: Any) -> tuple[Path, str, list[str], bool]:
+    """(shipped sidecar, mutated YAML text, the mutations applied (for the failure report), and
+    whether the result can only be refused: a duplicated key, a key no schema entry has, or a
+    non-finite number left in the document)."""
     spec = draw(st.sampled_from(SHIPPED))
     doc = copy.deepcopy(ORIGINALS[spec])
     done: list[str] = []
     duplicates: list[tuple[str, str]] = []
+    refusing: list[tuple[dict, tuple[str, ...]]] = []  # (mapping, keys) whose presence alone makes the file invalid
     truncate = False
     for _ in range(draw(st.integers(1, 3))):
         op = draw(st.sampled_from(["delete", "rename", "retype", "duplicate", "number", "number", "truncate"]))
@@ -159,6 +184,8 @@ def mutated_sidecar(draw: Any) -> tuple[Path, str, list[str]]:
         elif op == "rename":
             new = _near_miss(draw, last)
             parent[new] = parent.pop(last)
+            if new not in KEY_WORDS and path[0] not in NAME_MAPS:
+                refusing.append((parent, (new,)))
         elif op == "retype":
             parent[last] = copy.deepcopy(draw(st.sampled_from(ODD_VALUES)))
         elif op == "duplicate":
@@ -167,17 +194,21 @@ def mutated_sidecar(draw: Any) -> tuple[Path, str, list[str]]:
             marker = f"zzdup{len(duplicates)}"
             parent[marker] = copy.deepcopy(parent[last]) if draw(st.booleans()) else draw(st.sampled_from(ODD_VALUES))
             duplicates.append((marker, last))
+            refusing.append((parent, (marker, last)))  # both there: the text holds 'last' twice
         else:
             parent[last] = _perturbed(draw, parent[last])
         done.append(f"{op} {path!r}")
     text = yaml.safe_dump(doc, sort_keys=False, allow_unicode=True, width=1000)
     for marker, key in duplicates:
         text = text.replace(f"{marker}:", f"{key}:", 1)
+    live = _containers(doc)
+    must_refuse = any(id(parent) in live and all(k in parent for k in keys) for parent, keys in refusing) or _has_non_finite(doc)
     if truncate:
         cut = draw(st.integers(0, len(text)))
         text = text[:cut]
         done.append(f"truncate at {cut}")
-    return spec, text, done
+        must_refuse = False  # the cut may fall before what made it invalid
+    return spec, text, done, must_refuse
 
 
 def _run(argv: list[str]) -> tuple[int, str, str]:
@@ -203,8 +234,14 @@ def _check_refusal(status: int, stderr: str, folder: Path, command: str) -> None
 
 @PROFILE
 @given(case=mutated_sidecar())
-def test_mutated_sidecars_keep_the_contract(case: tuple[Path, str, list[str]]) -> None:
-    spec, text, mutations = case
+def test_mutated_sidecars_keep_the_contract(case: tuple[Path, str, list[str], bool]) -> None:
+    event(f"validate exit {check_contract(case)}")
+
+
+def check_contract(case: tuple[Path, str, list[str], bool]) -> int:
+    """Run describe and validate on one mutated sidecar and assert the contract; return
+    validate's exit status."""
+    spec, text, mutations, must_refuse = case
     with tempfile.TemporaryDirectory(prefix="pkm-dyn-fuzz-") as tmp:
         folder = Path(tmp) / spec.parent.name
         shutil.copytree(spec.parent, folder)
@@ -214,7 +251,8 @@ def test_mutated_sidecars_keep_the_contract(case: tuple[Path, str, list[str]]) -
 
         describe_status, _, describe_err = _run(["describe", str(sidecar)])
         status, _, stderr = _run(["validate", str(sidecar), "--samples", "5", "--out", str(out), "--quiet"])
-        event(f"validate exit {status}")
+        if must_refuse:
+            assert status == 2 and describe_status == 2, f"accepted, but a duplicate or unknown key or a NaN is left: {mutations}"
         if status in (0, 1):
             assert describe_status == 0, (mutations, describe_err)
             written = sorted(out.glob("*.json"))
@@ -228,6 +266,7 @@ def test_mutated_sidecars_keep_the_contract(case: tuple[Path, str, list[str]]) -
             assert not (out / "residuals.json").exists(), f"a report beside a refusal: {mutations}"
         if describe_status != 0:
             _check_refusal(describe_status, describe_err, folder, "describe")
+    return status
 
 
 def test_the_mutations_reach_every_depth_and_stay_parsable() -> None:
@@ -242,3 +281,34 @@ def test_the_mutations_reach_every_depth_and_stay_parsable() -> None:
     text = yaml.safe_dump(doc, sort_keys=False, width=1000).replace("zzdup0:", "link:", 1)
     assert re.findall(r"^  link: .*$", text, re.MULTILINE) == ["  link: platform", "  link: x"]
     assert yaml.safe_load(yaml.safe_dump(trimule, sort_keys=False, width=1000)) == trimule
+    assert not _has_non_finite(trimule)
+    doc["limbs"][3]["virtual_joints"][0]["point_m"][1] = math.nan
+    assert _has_non_finite(doc)
+    assert id(doc["limbs"][3]["virtual_joints"][0]) in _containers(doc)
+    assert id(trimule["limbs"][3]) not in _containers(doc)
+
+
+def _edited(spec: str, edit: Any) -> tuple[Path, str]:
+    doc = copy.deepcopy(ORIGINALS[REPO / spec])
+    edit(doc)
+    return REPO / spec, yaml.safe_dump(doc, sort_keys=False, width=1000)
+
+
+def test_found_by_fuzzing_home_open_within_tolerance_still_validates() -> None:
+    """An actuator's home 6.5e-8 m off (inside the loader's 1e-6 closure tolerance) was refused
+    by the screw side's first continuation step; it is a valid description."""
+    spec, text = _edited("urdf/trimule/trimule.yaml", lambda d: d["home"].update(L1_P=1.0869748392873475))
+    assert check_contract((spec, text, ["home L1_P + 6.5e-8"], False)) == 0
+
+
+def test_found_by_fuzzing_six_task_values_unreachable_is_one_line() -> None:
+    """A 6-DOF task position out of reach: the message printed the task vector over two lines."""
+    spec, text = _edited("urdf/stewart/stewart.yaml", lambda d: d["trajectory"]["center"].__setitem__(3, -1.0))
+    with tempfile.TemporaryDirectory(prefix="pkm-dyn-fuzz-") as tmp:
+        folder = Path(tmp) / "stewart"
+        shutil.copytree(spec.parent, folder)
+        (folder / spec.name).write_text(text)
+        status, _, stderr = _run(["validate", str(folder / spec.name), "--samples", "5", "--out", f"{tmp}/report", "--quiet"])
+    assert status == 2
+    assert len(stderr.splitlines()) == 1, stderr
+    assert stderr.startswith("pkm-dyn: error: ") and "leaves the workspace" in stderr

@@ -248,7 +248,7 @@ class KinematicsWorkspace:
         raise WorkspaceError(
             sample, time_s,
             f"closed-loop position Newton did not converge: residual {residual:.3e} (m, rad) for task coordinates "
-            f"{np.array2string(x, precision=6)}, even with the step from the previous sample split in "
+            f"{np.array2string(x, precision=6, max_line_width=10**6)}, even with the step from the previous sample split in "
             f"{2**MAX_BISECTIONS}; the trajectory leaves the workspace",
         )
 

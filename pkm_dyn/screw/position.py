@@ -342,7 +342,7 @@ def solve_positions(model: ScrewModel, samples: TaskSamples,
     def fail(k: int, residual: float, how: str) -> WorkspaceError:
         return WorkspaceError(
             k, float(t[k]),
-            f"no assembly reaches task position {np.array2string(x[k], precision=6)} m {how} "
+            f"no assembly reaches task position {np.array2string(x[k], precision=6, max_line_width=10**6)} m {how} "
             f"(closure/task residual {residual:.3e} after Newton, even with the step split in "
             f"{2**MAX_BISECTIONS}); the pose is probably outside the workspace",
         )
