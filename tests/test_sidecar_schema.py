@@ -336,3 +336,27 @@ def test_shipped_sidecars_name_the_schema_for_editors(path: Path) -> None:
     assert first.startswith("# yaml-language-server: $schema=")
     target = (path.parent / first.split("$schema=", 1)[1]).resolve()
     assert target == (REPO / "pkm_dyn" / "description" / "sidecar.schema.json").resolve()
+
+
+def test_one_of_variants_report_the_branch_of_their_type() -> None:
+    """For a oneOf of variants told apart by 'type' (as another area may add them), the error is
+    the named variant's, not best_match's pick among branches (which prefers the branch whose
+    errors are deepest: here the 'circle' branch's, for a 'line')."""
+    from pkm_dyn.description.schema import describe_error, select_error
+
+    root = {
+        "$defs": {
+            "circle": {"type": "object", "additionalProperties": False, "required": ["type", "radius_m"],
+                       "properties": {"type": {"const": "circle"}, "radius_m": {"type": "number"}}},
+            "line": {"type": "object", "additionalProperties": False, "required": ["type", "length_m"],
+                     "properties": {"type": {"const": "line"}, "length_m": {"type": "number"}}},
+        },
+        "type": "object",
+        "properties": {"path": {"oneOf": [{"$ref": "#/$defs/circle"}, {"$ref": "#/$defs/line"}]}},
+    }
+    validator = jsonschema.Draft202012Validator(root)
+    instance = {"path": {"type": "line", "lenght_m": 2.0}}
+    chosen = select_error(validator.iter_errors(instance), root=root)
+    assert describe_error(chosen) == "path: unknown key 'lenght_m' for type 'line' (did you mean 'length_m'?)"
+    instance = {"path": {"type": "circle", "radius_m": "big"}}
+    assert describe_error(select_error(validator.iter_errors(instance), root=root)) == "path.radius_m: expected a number, got the text 'big'"

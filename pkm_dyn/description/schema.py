@@ -215,26 +215,53 @@ def schema_errors(data: Any) -> list[ValidationError]:
     return list(_validator().iter_errors(data))
 
 
-def check_sidecar(data: Any, source: str, positions: Mapping[tuple, tuple[int, int]] | None = None) -> None:
-    """Raise a one-line :class:`DescriptionError` for the most relevant schema violation of ``data``.
+def _resolve(schema: Mapping[str, Any], root: Mapping[str, Any]) -> Mapping[str, Any]:
+    """Follow a local ``$ref`` (``#/$defs/...``) of ``schema`` within ``root``."""
+    while isinstance(schema, Mapping) and isinstance(schema.get("$ref"), str) and schema["$ref"].startswith("#/"):
+        node: Any = root
+        for part in schema["$ref"][2:].split("/"):
+            node = node[part]
+        schema = node
+    return schema
 
-    Of several violations, an unknown key is reported first, then the one earliest in the file
-    (then ``jsonschema``'s
-    ``best_match`` relevance: the shallower key, a required key before a type); ``positions``
-    (key path -> (line, column)) gives the lines, as :func:`~pkm_dyn.description.safe_yaml.read_yaml`
-    returns them.
-    """
-    errors = schema_errors(data)
-    if not errors:
-        return
+
+def select_error(errors: Iterable[ValidationError], positions: Mapping[tuple, tuple[int, int]] | None = None,
+                 root: Mapping[str, Any] | None = None) -> ValidationError | None:
+    """The violation to report: an unknown key first (a misspelt key is why a required one is
+    missing), then the earliest in the file, then ``jsonschema``'s ``best_match`` relevance (the
+    shallower key, a keyword other than anyOf / oneOf). Inside a ``oneOf`` / ``anyOf`` of variants
+    told apart by their ``type`` (a ``const``), the errors of the branch the instance's ``type``
+    names are reported, not those of whichever branch failed least."""
+    root = sidecar_schema() if root is None else root
 
     def key(error: ValidationError) -> tuple:
-        # an unknown key first (a misspelt key is why a required one is missing), then file order
         line = _line(_error_path(error), positions)
         return (error.validator == "additionalProperties", -(line if line is not None else 0), *relevance(error))
 
-    best = best_match(errors, key=key)
-    raise DescriptionError(source, describe_error(best, positions))
+    errors = list(errors)
+    if not errors:
+        return None
+    best = max(errors, key=key)
+    while best.validator in ("oneOf", "anyOf") and isinstance(best.instance, Mapping):
+        chosen = None
+        for index, branch in enumerate(best.validator_value):
+            const = _resolve(branch, root).get("properties", {}).get("type", {}).get("const")
+            if const is not None and const == best.instance.get("type"):
+                chosen = [e for e in best.context if e.relative_schema_path and e.relative_schema_path[0] == index]
+        if not chosen:
+            break
+        best = max(chosen, key=key)
+    return best_match([best], key=key)  # descends any other anyOf / oneOf as jsonschema does
 
 
-__all__ = ["SCHEMA_FILE", "SCHEMA_MODELINE", "check_sidecar", "describe_error", "format_path", "schema_errors", "sidecar_schema"]
+def check_sidecar(data: Any, source: str, positions: Mapping[tuple, tuple[int, int]] | None = None) -> None:
+    """Raise a one-line :class:`DescriptionError` for the most relevant schema violation of ``data``
+    (:func:`select_error`); ``positions`` (key path -> (line, column)) gives the lines, as
+    :func:`~pkm_dyn.description.safe_yaml.read_yaml` returns them."""
+    best = select_error(schema_errors(data), positions)
+    if best is not None:
+        raise DescriptionError(source, describe_error(best, positions))
+
+
+__all__ = ["SCHEMA_FILE", "SCHEMA_MODELINE", "check_sidecar", "describe_error", "format_path", "schema_errors", "select_error",
+           "sidecar_schema"]
