@@ -2,6 +2,7 @@
 no hang or memory blow-up, no key silently dropped (pkm_dyn/description/safe_yaml.py)."""
 from __future__ import annotations
 
+import re
 import time
 import tracemalloc
 from pathlib import Path
@@ -96,9 +97,21 @@ def test_values_read_as_a_sidecar_means_them(tmp_path: Path) -> None:
     assert document.positions[("d",)] == (4, 1)
 
 
+def _as_yaml_1_2(value: object) -> object:
+    """PyYAML's (YAML 1.1) reading of a value with the numbers YAML 1.2 reads (5e-05) as numbers."""
+    if isinstance(value, dict):
+        return {k: _as_yaml_1_2(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_as_yaml_1_2(v) for v in value]
+    if isinstance(value, str) and re.fullmatch(r"[-+]?(\.[0-9]+|[0-9]+(\.[0-9]*)?)([eE][-+]?[0-9]+)?", value):
+        return float(value)
+    return value
+
+
 def test_shipped_sidecars_read_as_plain_yaml_does() -> None:
-    """On every shipped sidecar the safe reader gives what PyYAML's SafeLoader gives."""
+    """On every shipped sidecar the safe reader gives what PyYAML's SafeLoader gives, but for
+    numbers such as 5e-05, which YAML 1.1 leaves as text (the transmission of trimule_loaded)."""
     import yaml
 
     for path in sorted(Path(__file__).resolve().parent.parent.glob("urdf/*/*.yaml")):
-        assert read_yaml(path).data == yaml.safe_load(path.read_text()), path
+        assert read_yaml(path).data == _as_yaml_1_2(yaml.safe_load(path.read_text())), path

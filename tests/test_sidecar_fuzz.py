@@ -40,12 +40,13 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 from pkm_dyn.cli import main
+from pkm_dyn.description.safe_yaml import read_yaml
 from pkm_dyn.description.schema import sidecar_schema
 
 from .conftest import REPO
 
 SHIPPED = sorted(REPO.glob("urdf/*/*.yaml"))
-ORIGINALS = {path: yaml.safe_load(path.read_text()) for path in SHIPPED}
+ORIGINALS = {path: read_yaml(path).data for path in SHIPPED}
 
 settings.register_profile("ci", max_examples=30, deadline=None, derandomize=True, print_blob=True,
                           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])

@@ -13,6 +13,7 @@ import pytest
 import yaml
 
 from pkm_dyn.description import load_description
+from pkm_dyn.description.safe_yaml import read_yaml
 from pkm_dyn.description.schema import check_sidecar, format_path, schema_errors, sidecar_schema
 from pkm_dyn.errors import DescriptionError
 from pkm_dyn.trajectory import TRAJECTORY_KEYS
@@ -81,7 +82,7 @@ def _resolve(ref: str) -> dict:
 
 @pytest.mark.parametrize("path", SIDECARS, ids=lambda p: p.name)
 def test_shipped_sidecars_conform(path: Path) -> None:
-    assert schema_errors(yaml.safe_load(path.read_text())) == []
+    assert schema_errors(read_yaml(path).data) == []
 
 
 def test_trajectory_variants_match_the_trajectory_module() -> None:
@@ -111,7 +112,7 @@ def _message(data: Any) -> str:
 
 
 def _trimule() -> dict:
-    return yaml.safe_load((REPO / "urdf/trimule/trimule.yaml").read_text())
+    return read_yaml(REPO / "urdf/trimule/trimule.yaml").data
 
 
 # (key path of the mapping, misspelt key, the key it stands for)

@@ -65,6 +65,9 @@ def test_a_failing_case_fails_the_suite(tmp_path: Path, capsys: pytest.CaptureFi
     ("cases:\n  - {description: trimule, level: exact, samples: 11, threshold: 1.0e-8, groups: [torques]}\n",
      "cases[0].groups: ['torques'] is not a non-empty list of ['forces', 'reactions']"),
     ("cases:\n  - {description: trimul, level: exact, samples: 11, threshold: 1.0e-8}\n", "trimul: no such file, and not a shipped"),
+    ("cases: [\n  - {description: trimule}\n", "malformed YAML at line 2, column 3"),
+    ("cases:\n  - {description: trimule, level: exact, level: paper, samples: 11, threshold: 1.0e-8}\n",
+     "line 2, column 42: duplicate key 'level' (first given at line 2)"),
 ])
 def test_a_bad_suite_file_gets_one_line(text: str, fragment: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     suite = tmp_path / "bad.yaml"

@@ -186,25 +186,26 @@ def _one_line(err: yaml.YAMLError, text: str) -> str:
     return "malformed YAML: " + " ".join(str(err).split())
 
 
-def read_yaml(path: Path, source: str | None = None) -> YamlDocument:
+def read_yaml(path: Path, source: str | None = None, what: str = "sidecar") -> YamlDocument:
     """Read the YAML file ``path`` under the rules of the module docstring.
 
-    Raises :class:`~pkm_dyn.errors.DescriptionError` naming ``source`` (default ``path``).
+    Raises :class:`~pkm_dyn.errors.DescriptionError` naming ``source`` (default ``path``); ``what``
+    names the kind of file in the messages (``sidecar``, ``suite file``).
     """
     source = str(path) if source is None else source
     try:
         with open(path, "rb") as stream:
             raw = stream.read(MAX_SIDECAR_BYTES + 1)  # read(), not stat(): a pipe or /dev/zero has no size
     except OSError as err:
-        raise DescriptionError(source, f"cannot read the sidecar: {err.strerror or err}") from err
+        raise DescriptionError(source, f"cannot read the {what}: {err.strerror or err}") from err
     if len(raw) > MAX_SIDECAR_BYTES:
-        raise DescriptionError(source, f"the sidecar is larger than {MAX_SIDECAR_BYTES} bytes (1 MiB); a sidecar is a few kilobytes")
+        raise DescriptionError(source, f"the {what} is larger than {MAX_SIDECAR_BYTES} bytes (1 MiB); a {what} is a few kilobytes")
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as err:
         line = raw.count(b"\n", 0, err.start) + 1
         raise DescriptionError(
-            source, f"not UTF-8 text: byte 0x{raw[err.start]:02x} at line {line} (offset {err.start}); save the sidecar as UTF-8") from err
+            source, f"not UTF-8 text: byte 0x{raw[err.start]:02x} at line {line} (offset {err.start}); save the {what} as UTF-8") from err
     text = text.removeprefix("\ufeff")
     loader = None
     try:

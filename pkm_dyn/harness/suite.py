@@ -20,8 +20,8 @@ from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-import yaml
 
+from pkm_dyn.description.safe_yaml import read_yaml
 from pkm_dyn.errors import PkmDynError
 
 from .harness import THRESHOLDS, ValidationRun, run_validation
@@ -78,12 +78,7 @@ def load_suite(path: str | Path) -> tuple[SuiteCase, ...]:
     """Read and check a suite file; every fault is one :class:`PkmDynError` naming the file and case."""
     path = Path(path)
     source = str(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as err:
-        raise PkmDynError(f"{source}: cannot read the suite file: {err.strerror or err}") from err
-    except yaml.YAMLError as err:
-        raise PkmDynError(f"{source}: malformed YAML: {err}") from err
+    data = read_yaml(path, source, what="suite file").data  # one line for malformed YAML, duplicate keys, ...
     if not isinstance(data, dict) or set(data) != {"cases"} or not isinstance(data["cases"], list) or not data["cases"]:
         raise PkmDynError(f"{source}: a suite file is a mapping with one key, 'cases', a non-empty list")
     cases = []
