@@ -67,11 +67,13 @@ def test_the_wheel_carries_the_descriptions_and_no_validation_module(installed: 
         for file in (entry.sidecar.name, entry.urdf.name, "README.md"):
             assert f"pkm_dyn/descriptions/{folder}/{file}" in names, f"{folder}/{file} is not in the wheel"
     assert "pkm_dyn/validation_suite/suite.yaml" in names
+    assert "pkm_dyn/description/sidecar.schema.json" in names  # the loader checks every sidecar against it
     assert top_level == ["pkm_dyn"] and not any(n.startswith("validation/") for n in names)
     for module in (REPO / "pkm_dyn").rglob("*.py"):  # every package of pkm_dyn, whoever adds one
         if "__pycache__" not in module.parts:
             assert str(module.relative_to(REPO)) in names, f"{module.relative_to(REPO)} is not in the wheel"
     requires = metadata.get_all("Requires-Dist")
+    assert any(r.startswith("jsonschema") and "extra" not in r for r in requires)
     assert any(r.startswith("yourdfpy") and 'extra == "test"' in r for r in requires)
     assert not any(r.startswith("yourdfpy") and "extra" not in r for r in requires), "yourdfpy is a run-time dependency again"
 
