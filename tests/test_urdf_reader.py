@@ -204,7 +204,7 @@ def test_a_5000_deep_chain_is_refused_before_pinocchio(tmp_path: Path, capsys: p
     urdf = _chain(tmp_path, 5000)
     (tmp_path / "chain.yaml").write_text(
         "platform: {link: l1}\nactuated_joints: [j1, j2]\nclosures: []\nlimbs: [{name: a}]\n"
-        "task_coordinates: []\nhome: {}\n")
+        "task_coordinates: [{axis: [1, 0, 0]}, {axis: [0, 1, 0]}]\nhome: {}\n")  # schema-valid: the URDF is at fault
     for argv in (["describe", str(urdf)], ["describe", str(tmp_path / "chain.yaml")], ["init", str(urdf), "--out", str(tmp_path / "s.yaml")]):
         assert main(argv) == 2
         err = capsys.readouterr().err
