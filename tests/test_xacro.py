@@ -103,7 +103,8 @@ def test_a_xacro_that_does_not_compile_is_one_line(tmp_path: Path, capsys: pytes
 
 def test_a_missing_xacro_file(tmp_path: Path) -> None:
     (tmp_path / "robot.yaml").write_text(
-        "urdf: nothing.urdf.xacro\nplatform: {}\nactuated_joints: []\nclosures: []\nlimbs: []\ntask_coordinates: []\nhome: {}\n")
+        "urdf: nothing.urdf.xacro\nplatform: {link: p}\nactuated_joints: [a, b]\nclosures: []\nlimbs: [{name: l}]\n"
+        "task_coordinates: [{axis: [1, 0, 0]}, {axis: [0, 1, 0]}]\nhome: {}\n")  # schema-valid: the missing file is at fault
     with pytest.raises(DescriptionError, match="nothing.urdf.xacro: xacro file not found"):
         load_description(tmp_path / "robot.yaml")
 
