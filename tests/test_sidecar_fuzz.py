@@ -35,6 +35,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+import pytest
 import yaml
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
@@ -225,6 +226,22 @@ def _strict_json(text: str) -> Any:
     return json.loads(text, parse_constant=refuse)
 
 
+NON_FINITE_TEXT = {"nan", "-nan", "inf", "+inf", "-inf", "infinity", "-infinity"}
+
+
+def _no_non_finite_text(node: Any, where: str, mutations: list[str]) -> None:
+    """No value of a report is a non-finite number written as text ("nan"); names such as a
+    joint called '.nan' (a fuzzed name) are the file's own text and allowed."""
+    if isinstance(node, dict):
+        for value in node.values():
+            _no_non_finite_text(value, where, mutations)
+    elif isinstance(node, list):
+        for value in node:
+            _no_non_finite_text(value, where, mutations)
+    else:
+        assert not (isinstance(node, str) and node.strip().lower() in NON_FINITE_TEXT), (where, node, mutations)
+
+
 def _check_refusal(status: int, stderr: str, folder: Path, command: str) -> None:
     assert status == 2, (command, status, stderr)
     lines = stderr.splitlines()
@@ -259,9 +276,7 @@ def check_contract(case: tuple[Path, str, list[str], bool]) -> int:
             written = sorted(out.glob("*.json"))
             assert out / "residuals.json" in written, mutations
             for path in written:
-                body = path.read_text()
-                _strict_json(body)
-                assert not re.search(r"\b(nan|inf|infinity)\b", body, re.IGNORECASE), (path.name, mutations)
+                _no_non_finite_text(_strict_json(path.read_text()), path.name, mutations)
         else:
             _check_refusal(status, stderr, folder, "validate")
             assert not (out / "residuals.json").exists(), f"a report beside a refusal: {mutations}"
@@ -287,6 +302,9 @@ def test_the_mutations_reach_every_depth_and_stay_parsable() -> None:
     assert _has_non_finite(doc)
     assert id(doc["limbs"][3]["virtual_joints"][0]) in _containers(doc)
     assert id(trimule["limbs"][3]) not in _containers(doc)
+    _no_non_finite_text({"joint": ".nan", "peak": [1.0, "1.5"]}, "r.json", [])  # a name, not a number
+    with pytest.raises(AssertionError):
+        _no_non_finite_text({"channels": [{"max_rel": "NaN"}]}, "r.json", [])
 
 
 def _edited(spec: str, edit: Any) -> tuple[Path, str]:
