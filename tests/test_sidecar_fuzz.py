@@ -9,7 +9,7 @@ number (slightly, or to inf / nan / huge / tiny / negative), or cut the file sho
 - exit 0 or 1 (the description is still valid): ``describe`` exits 0 too, and every JSON file of
   the report is strict JSON (no NaN or Infinity);
 - otherwise exit 2 with exactly one line on stderr, ``pkm-dyn: error: <file>: ...`` naming a file
-  of the copied description, and no report (no ``residuals.json``);
+  of the copied description, and no ``--out`` folder created;
 - never an exception escaping ``main`` (a traceback) or a RuntimeWarning (an overflow; the
   suite turns those into errors).
 
@@ -279,7 +279,7 @@ def check_contract(case: tuple[Path, str, list[str], bool]) -> int:
                 _no_non_finite_text(_strict_json(path.read_text()), path.name, mutations)
         else:
             _check_refusal(status, stderr, folder, "validate")
-            assert not (out / "residuals.json").exists(), f"a report beside a refusal: {mutations}"
+            assert not out.exists(), f"a refused input created {out}: {mutations}"
         if describe_status != 0:
             _check_refusal(describe_status, describe_err, folder, "describe")
     return status
@@ -321,13 +321,7 @@ def test_found_by_fuzzing_home_open_within_tolerance_still_validates() -> None:
 
 
 def test_found_by_fuzzing_six_task_values_unreachable_is_one_line() -> None:
-    """A 6-DOF task position out of reach: the message printed the task vector over two lines."""
+    """A 6-DOF task position out of reach: the message printed the task vector over two lines
+    (and named no file)."""
     spec, text = _edited("urdf/stewart/stewart.yaml", lambda d: d["trajectory"]["center"].__setitem__(3, -1.0))
-    with tempfile.TemporaryDirectory(prefix="pkm-dyn-fuzz-") as tmp:
-        folder = Path(tmp) / "stewart"
-        shutil.copytree(spec.parent, folder)
-        (folder / spec.name).write_text(text)
-        status, _, stderr = _run(["validate", str(folder / spec.name), "--samples", "5", "--out", f"{tmp}/report", "--quiet"])
-    assert status == 2
-    assert len(stderr.splitlines()) == 1, stderr
-    assert stderr.startswith("pkm-dyn: error: ") and "leaves the workspace" in stderr
+    assert check_contract((spec, text, ["center[3] = -1"], False)) == 2
