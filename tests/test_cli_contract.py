@@ -79,10 +79,13 @@ def test_a_malformed_option_is_one_line(tmp_path: Path, no_solver: list[str],
 
 
 @pytest.mark.parametrize("old, new, fragment", [
-    ("duration_s: 2.0", "duration_s: 1.0e-200", r"trajectory\.duration_s: 1e-200 s is outside"),
+    # the schema's bounds (pkm_dyn/description/sidecar.schema.json, the same as limits.py's) first
+    ("duration_s: 2.0", "duration_s: 1.0e-200", r"trajectory\.duration_s \(line \d+\): 1e-200 is outside the range \[0.001, 1e\+06\] \[s\]"),
     ("duration_s: 2.0", "duration_s: .nan", r"trajectory(\.|: ')duration_s"),
     ("samples: 1001", "samples: 1", r"trajectory(\.|: )samples"),
-    ("samples: 1001", "samples: 1000000000", r"trajectory\.samples: 1,000,000,000 samples exceed"),
+    ("samples: 1001", "samples: 1000000000", r"trajectory\.samples \(line \d+\): 1000000000 is outside the range \[2, 1e\+07\]"),
+    # within the schema's cap, the memory bound of limits.py (500 GB of memory would hold these)
+    ("samples: 1001", "samples: 9999999", r"trajectory\.samples: 9,999,999 samples exceed"),
 ])
 def test_sidecar_values_blame_their_key_path(old: str, new: str, fragment: str, trimule_copy: Path, tmp_path: Path,
                                              no_solver: list[str], capsys: pytest.CaptureFixture[str]) -> None:

@@ -202,7 +202,7 @@ BAD_VALUES = [
     (("actuated_joints",), ["L1_P", "L1_P", "L3_P"], "'L1_P' is listed twice"),
     (("actuated_joints",), ["L1_P"], "has 1 entries; at least 2 expected"),
     (("trajectory", "duration_s"), 1e-200, "1e-200 is outside the range [0.001, 1e+06] [s]"),
-    (("trajectory", "samples"), 10**9, "1000000000 is outside the range [2, 1e+06]"),
+    (("trajectory", "samples"), 10**9, "1000000000 is outside the range [2, 1e+07]"),
     (("trajectory", "samples"), 10.5, "expected a whole number, got the number 10.5"),
     (("trajectory", "axes"), [0, 0], "0 is listed twice"),
     (("trajectory", "radius_m"), -0.1, "-0.1 is outside the range [0, 1000] [m]"),
@@ -361,3 +361,13 @@ def test_one_of_variants_report_the_branch_of_their_type() -> None:
     assert describe_error(chosen) == "path: unknown key 'lenght_m' for type 'line' (did you mean 'length_m'?)"
     instance = {"path": {"type": "circle", "radius_m": "big"}}
     assert describe_error(select_error(validator.iter_errors(instance), root=root)) == "path.radius_m: expected a number, got the text 'big'"
+
+
+def test_trajectory_bounds_are_the_harness_limits() -> None:
+    """One set of bounds: the schema's duration and sample range are pkm_dyn/harness/limits.py's
+    (which also bounds --duration, --samples and the memory)."""
+    from pkm_dyn.harness import limits
+
+    defs = sidecar_schema()["$defs"]
+    assert (defs["duration_s"]["minimum"], defs["duration_s"]["maximum"]) == (limits.MIN_DURATION_S, limits.MAX_DURATION_S)
+    assert (defs["samples"]["minimum"], defs["samples"]["maximum"]) == (limits.MIN_SAMPLES, limits.MAX_SAMPLES)
