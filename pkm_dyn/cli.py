@@ -166,7 +166,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--duration", type=float, default=None,
                    help="trajectory duration [s], 1e-3 to 1e6 (default: the sidecar's)")
     p.add_argument("--samples", type=int, default=None,
-                   help="number of samples, 2 to a memory-based bound (at most 10 million; default: the sidecar's)")
+                   help="number of samples, 2 to a memory-based bound (at most 10 million; default: the sidecar's, "
+                        "or a file trajectory's rows; with a file, the data are resampled evenly)")
+    p.add_argument("--trajectory", default=None, metavar="FILE",
+                   help="run this trajectory instead of the sidecar's: a CSV or NPZ of time and task coordinates, "
+                        "or a YAML trajectory mapping (e.g. waypoints); see the README, 'Trajectories'")
     p.add_argument("--level", choices=("exact", "paper"), default="exact",
                    help="exact: same inertial data both sides; paper: screw solver under the paper's assumptions")
     p.add_argument("--screw-spec", default=None,

@@ -353,7 +353,8 @@ def load_description(spec: str | Path, *, check_home: bool = True) -> Descriptio
         from ..trajectory import trajectory_from_spec
 
         try:
-            trajectory_from_spec(trajectory, f)
+            # a file trajectory is read (and its derivatives fitted) here, so a bad file fails at load
+            trajectory_from_spec(trajectory, f, base_dir=sidecar_path.parent, names=[t.name for t in tasks])
         except PkmDynError as err:
             raise DescriptionError(sc, f"trajectory: {err}") from err
         count = trajectory.get("samples", 2)

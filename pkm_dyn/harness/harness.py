@@ -23,8 +23,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from pkm_dyn.description import Description, link_placements, load_description
-from pkm_dyn.errors import DescriptionError, PkmDynError, TrajectoryError
-from pkm_dyn.trajectory import DEFAULT_SAMPLES, TaskSamples, TaskTrajectory, description_samples, sample_trajectory
+from pkm_dyn.errors import DescriptionError, OptionError, PkmDynError, TrajectoryError
+from pkm_dyn.trajectory import (DEFAULT_SAMPLES, FileTrajectory, TaskSamples, TaskTrajectory, description_samples,
+                                read_trajectory, sample)
+from pkm_dyn.trajectory.spec import FIXED_DURATION_TYPES
 
 from .compare import Comparison, compare, format_table
 from .compare_reactions import ReactionComparison, compare_reactions, format_reaction_table
@@ -99,6 +101,7 @@ class ValidationRun:
         t = self.samples.time_s
         lines.append(f"trajectory as run: {self.samples.description}; {self.samples.count} samples, "
                      f"t = {t[0]:g} to {t[-1]:g} s")
+        lines += [f"warning: {w}" for w in self.samples.warnings]
         if self.level == "paper":
             lines.append("screw solver under the paper's simplifications: S-joint bodies massless, lead-screw/rotor "
                          "inertia neglected, active-limb inertias diagonal; the Pinocchio reference keeps them all")
@@ -135,7 +138,8 @@ def task_samples(description: Description, trajectory: TaskSamples | TaskTraject
         if duration_s is not None:
             raise TrajectoryError("duration_s applies to the description's own trajectory; build yours with the duration you want")
         count = samples if samples is not None else (description.trajectory or {}).get("samples", DEFAULT_SAMPLES)
-        task = sample_trajectory(trajectory, count)
+        # a trajectory from data runs on its own rows unless a count is asked for
+        task = sample(trajectory, None if samples is None and isinstance(trajectory, FileTrajectory) else count)
     else:
         raise TrajectoryError(f"trajectory must be TaskSamples, a trajectory with evaluate(time_s), or None; "
                               f"got {type(trajectory).__name__}")
@@ -165,6 +169,10 @@ def _check_task_samples(description: Description, trajectory: TaskSamples | Task
     """The run's samples (:func:`task_samples`), with every bound of :mod:`.limits` checked and
     blamed on the option, or on the sidecar's key path for the description's own trajectory."""
     sidecar = description.sidecar_path
+    kind = (description.trajectory or {}).get("type") if trajectory is None else None
+    if duration_s is not None and kind in FIXED_DURATION_TYPES:
+        raise OptionError(option_names["duration_s"], f"cannot change the {kind} trajectory of {sidecar}: its times come from "
+                          f"{'the file' if kind == 'file' else 'its moves and dwells'} (use {option_names['samples']} to resample)")
     if duration_s is not None:
         duration_s = check_duration(duration_s, option=option_names["duration_s"])
     elif trajectory is None and description.trajectory:
@@ -183,6 +191,8 @@ def _check_task_samples(description: Description, trajectory: TaskSamples | Task
         raise DescriptionError(sidecar, message[len(prefix):] if message.startswith(prefix) else f"trajectory: {message}") from None
     if trajectory is not None:
         check_samples(task.count, bodies=bodies, limbs=limbs, option="trajectory")
+    elif kind == "file":  # the file's rows, when no count was asked for
+        check_samples(task.count, bodies=bodies, limbs=limbs, sidecar=sidecar)
     return task
 
 
@@ -372,9 +382,21 @@ def run_cli_validation(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     check_out_folder(out)  # a bad --out fails before anything is solved, and nothing is created
-    setup = prepare_validation(args.spec, level=args.level, duration_s=args.duration, samples=args.samples,
+    spec, trajectory, samples = args.spec, None, args.samples
+    trajectory_file = getattr(args, "trajectory", None)
+    if trajectory_file is not None:
+        if args.duration is not None:
+            raise OptionError("--duration", f"cannot change the trajectory of --trajectory {trajectory_file}: its times "
+                                            "come from the file (use --samples to resample)")
+        spec = load_description(spec if spec is not None else default_spec(args.level))
+        if samples is not None:
+            check_samples(samples, bodies=len(spec.massive_links()), limbs=len(spec.limbs), option="--samples")
+        trajectory, samples = read_trajectory(trajectory_file, spec, samples=samples), None
+    setup = prepare_validation(spec, trajectory, level=args.level, duration_s=args.duration, samples=samples,
                                screw_spec=getattr(args, "screw_spec", None),
                                option_names={"duration_s": "--duration", "samples": "--samples"})
+    for warning in setup.samples.warnings:
+        print(f"pkm-dyn: warning: {warning}", file=sys.stderr)
     run = solve_validation(setup, show_progress=not args.quiet)
     d = run.description
     print(f"{d.name}: {run.samples.count} samples over {run.samples.time_s[-1]:.3g} s, level {run.level}, "
