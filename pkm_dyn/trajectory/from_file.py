@@ -26,9 +26,11 @@ O(h^2): on the TriMule circle at 201 rows, 2e-5 against 9e-3 m/s^2), and its smo
 noise level sigma (``position_noise``) is given; with sigma = 0 (default) it interpolates.
 
 **Error estimate.** The same spline fitted to every second row (the last row kept) changes the
-derivatives by ``d``; for smooth data the all-row spline's error is about d / 15 (acceleration)
-and d / 31 (velocity) (errors O(h^4), O(h^5)), so ``d`` is reported as a conservative estimate of
-the derivative error, per coordinate. Where ``d`` exceeds :data:`COARSE_ACCELERATION_REL` of the
+derivatives by ``d`` (max over the rows, per coordinate and derivative). For an error O(h^p) the
+change is (2^p - 1) times the all-row spline's error: p = 4 (acceleration) and 5 (velocity) for
+smooth data, so d is 15 and 31 times the error; p = 1 where the acceleration has a kink (a move
+starting from a dwell: the jerk jumps), and d equals the error. ``2 d`` is reported as the
+derivative error estimate: an upper estimate in both regimes. Where it exceeds :data:`COARSE_ACCELERATION_REL` of the
 coordinate's peak acceleration, the sampling is too coarse for the accelerations: a warning (in
 :attr:`TaskSamples.warnings`, printed by the CLI, listed in the report) names the coordinate,
 the time of the worst estimate, and the row spacing that would bring it under the bound.
@@ -62,6 +64,12 @@ MIN_ROWS_SPLINE = 12
 #: error of the inertial forces: as large as the modelling effects the paper-level comparison
 #: resolves, at which point the trajectory data, not the model, decide the result.
 COARSE_ACCELERATION_REL = 1e-2
+#: Below this many ulps of the largest |x| over h^2 an acceleration estimate is round-off, not a
+#: sampling error: a quintic interpolating spline turns a perturbation delta of its data into an
+#: acceleration of up to ~100 delta / h^2 (measured worst case, alternating signs, 50-1000 rows),
+#: the error estimate differences two such splines (rows h and 2h apart), and data written with
+#: repr() carry a few ulps of round-off: 1000 ulps covers that product with margin.
+ROUNDOFF_ULPS = 1e3
 NPZ_ARRAYS = ("time_s", "position", "velocity", "acceleration")
 FILE_SUFFIXES = (".csv", ".npz")
 
@@ -110,14 +118,14 @@ class FileTrajectory:
         if self.derivative_error is not None:
             errors = ", ".join(f"{name} {self.derivative_error[0, k]:.2g} /s and {self.derivative_error[1, k]:.2g} /s^2"
                                for k, name in enumerate(self.names))
-            text += (f"; derivative error estimate (change when every second row is dropped; about 31x and 15x "
-                     f"the error of velocity and acceleration for smooth data): {errors}")
+            text += (f"; derivative error estimate (twice the change when every second row is dropped, an upper "
+                     f"estimate): {errors}")
         return text
 
     def file_samples(self) -> TaskSamples:
         """The data's own rows as samples."""
         return TaskSamples(time_s=self.time_s, position=self.position, velocity=self.velocity,
-                           acceleration=self.acceleration, description=f"{self.describe()}; the file's {self.rows} rows as samples",
+                           acceleration=self.acceleration, description=f"{self.describe()}; the file's rows as samples",
                            warnings=self.warnings)
 
     def evaluate(self, time_s: np.ndarray) -> TaskSamples:
@@ -130,7 +138,7 @@ class FileTrajectory:
         columns = [[interp(t, nu) for interp in self._interpolants] for nu in (0, 1, 2)]
         position, velocity, acceleration = (np.column_stack(c) for c in columns)
         return TaskSamples(time_s=t, position=position, velocity=velocity, acceleration=acceleration,
-                           description=f"{self.describe()}; resampled at {t.shape[0]} evenly spaced times", warnings=self.warnings)
+                           description=f"{self.describe()}; resampled at evenly spaced times", warnings=self.warnings)
 
     def resample(self, samples: int) -> TaskSamples:
         return self.evaluate(sample_times(self.duration_s, samples, self.start_s))
@@ -220,18 +228,20 @@ def trajectory_from_arrays(time_s: Any, position: Any, velocity: Any = None, acc
         position[:, k], velocity[:, k], acceleration[:, k] = spline(t), spline(t, 1), spline(t, 2)
         dv = np.abs(coarse(t, 1) - velocity[:, k])
         da = np.abs(coarse(t, 2) - acceleration[:, k])
-        estimate[:, k] = dv.max(), da.max()
+        estimate[:, k] = 2.0 * dv.max(), 2.0 * da.max()  # the module docstring: an upper estimate
         peak = float(np.abs(acceleration[:, k]).max())
-        if estimate[1, k] > COARSE_ACCELERATION_REL * peak and estimate[1, k] > 0.0:
+        spacing = float(np.max(np.diff(t)))
+        roundoff = ROUNDOFF_ULPS * np.finfo(float).eps * float(np.abs(x[:, k]).max()) / float(np.min(np.diff(t))) ** 2
+        if estimate[1, k] > COARSE_ACCELERATION_REL * peak and estimate[1, k] > roundoff:
             worst = int(np.argmax(da))
-            spacing = float(np.max(np.diff(t)))
-            # the estimate scales as h^4: the spacing that brings it under the bound
-            needed = spacing * (COARSE_ACCELERATION_REL * peak / estimate[1, k]) ** 0.25 if peak > 0.0 else 0.0
+            # the spacing that brings it under the bound if the error is only O(h) (a kink; smooth
+            # data, O(h^4), need less)
+            needed = spacing * COARSE_ACCELERATION_REL * peak / estimate[1, k]
             warnings.append(
                 f"{source}: sampling too coarse for the accelerations of {names[k]}: derivative error estimate "
                 f"{estimate[1, k]:.3g} /s^2 near t = {t[worst]:.6g} s, {estimate[1, k] / peak if peak > 0 else math.inf:.1%} of "
                 f"its peak {peak:.3g} /s^2 (bound {COARSE_ACCELERATION_REL:.0%}); rows up to {spacing:.3g} s apart, "
-                f"sample at {needed:.3g} s or finer")
+                f"sample at {needed:.3g} s or finer (for measured or rounded positions, give position_noise)")
     how = ("interpolating (s = 0)" if not np.any(sigma) else
            f"smoothing, sum of squared residuals <= N sigma^2 with sigma = {[float(f'{s:.3g}') for s in sigma]}")
     method = (f"positions from the data; velocities and accelerations from a quintic spline per coordinate "

@@ -114,10 +114,18 @@ def s_curve(tau: np.ndarray, accel_fraction: float, jerk_fraction: float) -> Pro
         d, j = durations[k], jerks[k]
         state[k + 1] = (s0 + v0 * d + a0 * d**2 / 2.0 + j * d**3 / 6.0, v0 + a0 * d + j * d**2 / 2.0, a0 + j * d)
     u = _tau(tau)
-    k = np.clip(np.searchsorted(starts, u, side="right") - 1, 0, 6)
-    d = u - starts[k]
+    # the double-S is point-symmetric about (1/2, 1/2): evaluate the second half as the mirrored
+    # first, so that s(1) = 1 and s'(1) = 0 hold exactly
+    late = u > 0.5
+    w = np.where(late, 1.0 - u, u)
+    k = np.clip(np.searchsorted(starts, w, side="right") - 1, 0, 6)
+    d = w - starts[k]
     s0, v0, a0, j = state[k, 0], state[k, 1], state[k, 2], jerks[k]
-    return Progress(s0 + v0 * d + a0 * d**2 / 2.0 + j * d**3 / 6.0, v0 + a0 * d + j * d**2 / 2.0, a0 + j * d, j + 0.0 * d)
+    s = s0 + v0 * d + a0 * d**2 / 2.0 + j * d**3 / 6.0
+    v = v0 + a0 * d + j * d**2 / 2.0
+    a = a0 + j * d
+    jerk = j + 0.0 * d
+    return Progress(np.where(late, 1.0 - s, s), v, np.where(late, -a, a), jerk)
 
 
 #: Peak |s'|, |s''|, |s'''| in tau of the laws without a shape parameter.

@@ -109,7 +109,7 @@ class CycloidalLissajous:
         velocity = am * c * dpsi[:, None]
         acceleration = am * (c * ddpsi[:, None] - self.multiplier * s * dpsi[:, None] ** 2)
         return TaskSamples(time_s=t, position=position, velocity=velocity, acceleration=acceleration,
-                           description=f"{self.describe()}, {t.shape[0]} samples")
+                           description=self.describe())
 
 
 def _fmt(values: np.ndarray) -> str:

@@ -92,7 +92,7 @@ class Waypoints:
             velocity[here] = np.where(moving, np.outer(p.velocity, delta), 0.0)
             acceleration[here] = np.where(moving, np.outer(p.acceleration, delta), 0.0)
         return TaskSamples(time_s=t, position=position, velocity=velocity, acceleration=acceleration,
-                           description=f"{self.describe()}, {n} samples")
+                           description=self.describe())
 
 
 def _per_coordinate(value: Any, f: int, key: str) -> np.ndarray:
