@@ -178,6 +178,8 @@ def waypoints(points: Sequence[Sequence[float]] | np.ndarray, law: str | Sequenc
         if dwell.shape != (n,):
             raise TrajectoryError(f"'dwell_s' has {dwell.size} values for {n} waypoints (or give one number for the interior ones)")
     elif isinstance(dwell_s, (int, float)) and not isinstance(dwell_s, bool):
+        if not (np.isfinite(dwell_s) and dwell_s >= 0.0):
+            raise TrajectoryError(f"'dwell_s' must be non-negative, got {dwell_s!r}")
         dwell = np.zeros(n)
         dwell[1:-1] = float(dwell_s)
     else:
