@@ -158,11 +158,12 @@ def _check_arrays(source: str, time_s: np.ndarray, arrays: dict[str, np.ndarray 
     for key, value in {"time_s": time_s[:, None], **arrays}.items():
         if value is not None and not np.all(np.isfinite(value)):
             row, col = (int(i) for i in np.argwhere(~np.isfinite(value))[0])
-            raise TrajectoryError(f"{source}: {what} '{key}' row {row}, column {col} is {value[row, col]!r}, not a finite number")
+            raise TrajectoryError(f"{source}: {what} '{key}' row {row}, column {col} is {float(value[row, col])!r}, not a finite number")
     steps = np.diff(time_s)
     if np.any(steps <= 0.0):
         i = int(np.argmax(steps <= 0.0)) + 1
-        raise TrajectoryError(f"{source}: time_s[{i}] = {time_s[i]!r} s is not after time_s[{i - 1}] = {time_s[i - 1]!r} s (times must increase)")
+        raise TrajectoryError(f"{source}: time_s[{i}] = {float(time_s[i])!r} s is not after time_s[{i - 1}] = "
+                              f"{float(time_s[i - 1])!r} s (times must increase)")
     if names is None:
         names = tuple(f"x{k + 1}" for k in range(f))
     if len(names) != f:
