@@ -135,6 +135,20 @@ def test_committed_files_are_current(variant: str) -> None:
     assert (TRIMULE_DIR / f"{stem}.yaml").read_text() == trimule.build_sidecar(variant)
 
 
+def test_committed_csv_variant_is_current() -> None:
+    # trimule_csv.yaml: text-equal like the others; trimule_csv.csv: the same header and comment,
+    # values equal to 1e-12 relative (the file's 12 significant digits; a platform whose libm
+    # differs in the last ulp may round a 12th digit the other way)
+    stem = trimule.CSV_STEM
+    assert (TRIMULE_DIR / f"{stem}.yaml").read_text() == trimule.build_sidecar("paper", csv=True), (
+        "regenerate with: python -m pkm_dyn.mechanisms.trimule urdf/trimule")
+    committed = (TRIMULE_DIR / f"{stem}.csv").read_text().splitlines()
+    generated = trimule.build_csv_trajectory().splitlines()
+    assert committed[:2] == generated[:2] and len(committed) == len(generated)
+    np.testing.assert_allclose(np.loadtxt(committed[2:], delimiter=","), np.loadtxt(generated[2:], delimiter=","),
+                               rtol=1e-12, atol=1e-15)
+
+
 def test_the_loader_and_trajectory_never_import_pinocchio() -> None:
     # the screw-theory side builds on the loader: it must stay free of pinocchio
     import subprocess
