@@ -133,3 +133,12 @@ def test_kept_csv_description_matches_the_analytic_moves(csv_run) -> None:
     assert np.all(np.abs(F_csv - F_ref) <= bound + slack)
     # and the bound is tight enough to mean something: under 1 % of the F_a peak
     assert bound.max() < 1e-2 * np.abs(F_ref).max()
+
+
+def test_readme_trajectory_example_runs() -> None:
+    import re
+
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text()
+    section = readme[readme.index("## Trajectories"):]
+    code = re.findall(r"```python\n(.*?)```", section, re.S)[0]
+    exec(compile(code, "README.md (Trajectories)", "exec"), {})  # the example asserts its own result

@@ -114,7 +114,8 @@ class FileTrajectory:
         return int(self.time_s.shape[0])
 
     def describe(self) -> str:
-        text = f"from file {self.source} ({self.rows} rows over {self.start_s:g} to {self.time_s[-1]:g} s); {self.method}"
+        origin = "from arrays" if self.source == "arrays" else f"from file {self.source}"
+        text = f"{origin} ({self.rows} rows over {self.start_s:g} to {self.time_s[-1]:g} s); {self.method}"
         if self.derivative_error is not None:
             errors = ", ".join(f"{name} {self.derivative_error[0, k]:.2g} /s and {self.derivative_error[1, k]:.2g} /s^2"
                                for k, name in enumerate(self.names))
@@ -125,7 +126,7 @@ class FileTrajectory:
     def file_samples(self) -> TaskSamples:
         """The data's own rows as samples."""
         return TaskSamples(time_s=self.time_s, position=self.position, velocity=self.velocity,
-                           acceleration=self.acceleration, description=f"{self.describe()}; the file's rows as samples",
+                           acceleration=self.acceleration, description=f"{self.describe()}; the data's rows as samples",
                            warnings=self.warnings)
 
     def evaluate(self, time_s: np.ndarray) -> TaskSamples:
