@@ -83,6 +83,7 @@ LIMIT_CASES = [  # (velocity, acceleration, jerk) on the unit progress [1/s, 1/s
     (5.0, 50.0, 10.0),  # short move, a not reached
     (0.1, 100.0, 100.0),
     (2.0, 1.0, 1.0),    # v j = 2 >= a^2 = 1 but no cruise
+    (5.0, 2.0, 100.0),  # no cruise, a reached
 ]
 
 
@@ -106,6 +107,14 @@ def test_s_curve_hand_derived_duration() -> None:
     law = MotionLaw.within_limits("s_curve", 1.0, 2.0, 10.0)
     assert law.duration_s == pytest.approx(1.7, rel=1e-14)
     assert law.accel_fraction == pytest.approx(0.7 / 1.7) and law.jerk_fraction == pytest.approx(0.2 / 1.7)
+    # v = 5, a = 2, j = 100: no cruise; a reached: v_lim = a (T_a - T_j) and 1 = v_lim T_a give
+    # T_a^2 - T_j T_a - 1/a = 0, T_j = a/j = 0.02 s, T = 2 T_a
+    law = MotionLaw.within_limits("s_curve", 5.0, 2.0, 100.0)
+    ta = 0.01 + math.sqrt(0.01**2 + 0.5)
+    assert law.duration_s == pytest.approx(2 * ta, rel=1e-14) and law.jerk_fraction == pytest.approx(0.02 / (2 * ta))
+    # v = 5, a = 50, j = 10: neither v nor a reached: 1 = 2 j T_j^3, T = 4 T_j
+    law = MotionLaw.within_limits("s_curve", 5.0, 50.0, 10.0)
+    assert law.duration_s == pytest.approx(4 * (1 / 20) ** (1 / 3), rel=1e-14)
 
 
 @pytest.mark.parametrize("v, a, T", [(1.0, 2.0, 1.5), (5.0, 2.0, 2.0 / math.sqrt(2.0))])

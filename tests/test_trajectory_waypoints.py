@@ -30,6 +30,9 @@ def test_passes_through_and_rests_at_every_waypoint() -> None:
         dwell = w.evaluate(np.linspace(after, before, 7))  # the whole dwell at waypoint i
         np.testing.assert_allclose(dwell.position, np.tile(POINTS[i], (7, 1)), atol=1e-15)
         np.testing.assert_array_equal(dwell.velocity, 0.0)
+        # at rest strictly inside the dwell, also after a trapezoidal move's braking (at the ends of
+        # the dwell a trapezoidal move's acceleration jumps: either one-sided value is right there)
+        np.testing.assert_array_equal(dwell.acceleration[1:-1], 0.0)
     for i, law in enumerate(w.laws):
         inside = w.evaluate(np.linspace(starts[i], ends[i], 201)[1:-1])
         # strictly between the waypoints: on the straight segment, moving, never past its ends
