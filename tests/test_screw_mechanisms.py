@@ -21,6 +21,12 @@ def test_power_balance_on_every_shipped_description(spec: Path) -> None:
     description = load_description(spec)
     if not description.trajectory:
         pytest.skip(f"{spec.name} defines no trajectory")
+    if description.trajectory.get("type") == "file":
+        # data with dwells: the acceleration has kinks where a move starts, and there the
+        # fourth-order differences of the energy below are not exact; the same mechanism's
+        # analytic trajectory (trimule.yaml) is checked, the file's own check is its F_a against
+        # the analytic moves (test_trajectory_validation.py)
+        pytest.skip(f"{spec.name}: a file trajectory is not smooth enough for the energy's fourth-order differences")
     samples = description_samples(description, samples=801)
     result = solve(description, samples)
     model = compile_description(description)
