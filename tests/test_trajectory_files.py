@@ -82,6 +82,10 @@ def test_given_derivatives_used_as_they_are(trimule, tmp_path: Path) -> None:
     np.testing.assert_array_equal(back.velocity, analytic.velocity)  # repr() round-trips exactly
     np.testing.assert_array_equal(back.acceleration, analytic.acceleration)
     assert "from the data" in back.description and "error estimate" not in back.description
+    assert back.description.startswith(f"file {tmp_path / 'd.csv'} (101 rows over 0 to 2 s)")
+    # without a description the columns name themselves: 'x_dot' is the velocity of 'x'
+    alone = read_trajectory(tmp_path / "d.csv")
+    np.testing.assert_array_equal(alone.acceleration, analytic.acceleration)
     # resampled by the quintic Hermite interpolant of position, velocity and acceleration:
     # error O(h^6 x^(6)) ~ (0.02 s)^6 x 2e4 m/s^6 ~ 1e-6 m/s^2 at most between rows
     dense = read_trajectory(tmp_path / "d.csv", trimule, samples=1001)

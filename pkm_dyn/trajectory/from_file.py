@@ -114,7 +114,7 @@ class FileTrajectory:
         return int(self.time_s.shape[0])
 
     def describe(self) -> str:
-        origin = "from arrays" if self.source == "arrays" else f"from file {self.source}"
+        origin = "arrays" if self.source == "arrays" else f"file {self.source}"
         text = f"{origin} ({self.rows} rows over {self.start_s:g} to {self.time_s[-1]:g} s); {self.method}"
         if self.derivative_error is not None:
             errors = ", ".join(f"{name} {self.derivative_error[0, k]:.2g} /s and {self.derivative_error[1, k]:.2g} /s^2"
@@ -322,6 +322,12 @@ def _column_layout(path: Path, line: int, header: list[str], others: list[int], 
     where = f"{path}: line {line} (header)"
     kinds = {"": "position", "_dot": "velocity", "_ddot": "acceleration"}
     found: dict[tuple[str, str], int] = {}
+    if names is None:
+        # no description: the coordinates are the columns that are not '_dot' / '_ddot' of another
+        bases = [_base_name(header[i]) for i in others]
+        plain = [b for b in bases if not any(b.endswith(x) and b[: -len(x)] in bases for x in ("_dot", "_ddot"))]
+        if len(plain) < len(bases):
+            names = plain
     if names is not None:
         for i in others:
             base = _base_name(header[i])
