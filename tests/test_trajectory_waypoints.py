@@ -54,21 +54,28 @@ def test_velocity_and_position_continuous() -> None:
     assert np.all(np.abs(np.diff(s.velocity, axis=0)) <= amax * dt * (1 + 1e-6))
 
 
-def test_limits_respected_and_binding() -> None:
-    w = waypoints(POINTS, law="s_curve", limits=LIMITS, dwell_s=0.2)
+@pytest.mark.parametrize("law", ["s_curve", "trapezoidal", "quintic"])
+def test_limits_respected_and_binding(law: str) -> None:
+    limits = LIMITS if law != "trapezoidal" else {k: v for k, v in LIMITS.items() if k != "jerk"}
+    w = waypoints(POINTS, law=law, limits=limits, dwell_s=0.2)
     t = np.linspace(0, w.duration_s, 40001)
     s = w.evaluate(t)
     starts = w.move_starts_s
-    for i, law in enumerate(w.laws):
-        inside = (t >= starts[i]) & (t <= starts[i] + law.duration_s)
+    for i, move in enumerate(w.laws):
+        inside = (t >= starts[i]) & (t <= starts[i] + move.duration_s)
         v, a = np.abs(s.velocity[inside]).max(0), np.abs(s.acceleration[inside]).max(0)
         assert np.all(v <= np.array(LIMITS["velocity"]) * (1 + 1e-9))  # 1e-9: round-off of the phases
         assert np.all(a <= LIMITS["acceleration"] * (1 + 1e-9))
-        # the jerk limit binds for some coordinate (the double-S always has jerk phases): the
-        # move is the shortest within the limits, not merely inside them
-        jerk = np.abs(np.diff(s.acceleration[inside], axis=0)).max(0) / (t[1] - t[0])
-        ratio = jerk / np.array(LIMITS["jerk"])
-        assert ratio.max() == pytest.approx(1.0, rel=1e-3)  # the grid's finite differences of a: 1e-3
+        ratios = [v / np.array(LIMITS["velocity"]), a / LIMITS["acceleration"]]
+        if law != "trapezoidal":
+            # the jerk from differences of a on the grid: 1e-3 relative (the quintic's jerk is
+            # largest at the move's ends, where the one-sided grid difference sees it)
+            jerk = np.abs(np.diff(s.acceleration[inside], axis=0)).max(0) / (t[1] - t[0])
+            assert np.all(jerk <= np.array(LIMITS["jerk"]) * (1 + 1e-3))
+            ratios.append(jerk / np.array(LIMITS["jerk"]))
+        # some limit binds for some coordinate: the move is the shortest within the limits, not
+        # merely inside them (a grid of 4e4 points finds a smooth peak to ~1e-3)
+        assert max(r.max() for r in ratios) == pytest.approx(1.0, rel=2e-3)
 
 
 def test_derivatives_equal_central_differences() -> None:
