@@ -99,7 +99,7 @@ def test_columns_by_name_in_any_order_or_by_position(trimule, tmp_path: Path) ->
     lines = ["# a comment line, then a blank one", "", "z_A [m], time, x_A,y_A"]
     lines += [",".join(repr(float(v)) for v in (x[2], t, x[0], x[1])) for t, x in zip(analytic.time_s, analytic.position)]
     shuffled.write_text("\n".join(lines) + "\n")
-    positional = write_csv(tmp_path / "c.csv", analytic, header="t,first,second,third")
+    positional = write_csv(tmp_path / "c.csv", analytic, header="Time[s],first,second,third")
     for path in (shuffled, positional):
         other = read_trajectory(path, trimule)
         np.testing.assert_array_equal(other.position, reference.position)

@@ -3,7 +3,7 @@ r"""Task trajectories from data: a CSV or NPZ file, or arrays.
 **CSV** (UTF-8, comma-separated; blank lines and lines starting with ``#`` are skipped):
 
 - the first other line is the header; one column is the time [s], named ``t``, ``time``,
-  ``time_s`` or ``time [s]``;
+  ``time_s`` or ``time [s]`` (case and spaces ignored);
 - the other columns are the f task coordinates, named after the description's task coordinates
   (``x_A``; a trailing unit in brackets is ignored: ``x_A [m]``), with optional velocity columns
   ``<name>_dot`` and acceleration columns ``<name>_ddot`` (all coordinates or none of each);
@@ -52,7 +52,7 @@ import numpy as np
 from ..errors import TrajectoryError
 from .samples import TaskSamples, sample_times
 
-#: Names the CSV time column may have (compared after stripping surrounding spaces).
+#: Names the CSV time column may have (compared ignoring case and spaces: ``Time[s]`` too).
 TIME_COLUMN_NAMES = ("t", "time", "time_s", "time [s]")
 #: Quintic spline: the order whose acceleration error is O(h^4).
 SPLINE_DEGREE = 5
@@ -283,7 +283,7 @@ def read_csv(path: str | Path, names: Sequence[str] | None = None, dimension: in
         raise TrajectoryError(f"{path}: empty CSV file (a header row, then one row per time)")
     header_line, header_text = lines[0]
     header = [cell.strip() for cell in next(csv.reader(io.StringIO(header_text)))]
-    time_columns = [i for i, h in enumerate(header) if h.lower() in TIME_COLUMN_NAMES]
+    time_columns = [i for i, h in enumerate(header) if h.lower().replace(" ", "") in {n.replace(" ", "") for n in TIME_COLUMN_NAMES}]
     if len(time_columns) != 1:
         raise TrajectoryError(f"{path}: line {header_line} (header): {'no' if not time_columns else 'more than one'} time column "
                               f"(name exactly one {' / '.join(repr(n) for n in TIME_COLUMN_NAMES)})")
