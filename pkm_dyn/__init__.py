@@ -8,6 +8,9 @@ The public API (the README's "Python API" section shows each in use):
   ``"trimule"``), :func:`shipped_descriptions`, :func:`copy_description`, :class:`Description`;
 - trajectories: :class:`TaskSamples` (any motion, from your own arrays), :func:`description_samples`
   (the sidecar's), :func:`circle`, :class:`CycloidalLissajous`, :func:`sample_trajectory`;
+  from data: :func:`read_trajectory` (a CSV, NPZ or YAML file), :func:`samples_from_arrays`
+  (positions, derivatives from a spline), :func:`waypoint_samples` (moves between task-space
+  points under a motion law), :class:`MotionLaw` (README, "Trajectories");
 - the two solvers: :mod:`pkm_dyn.screw` (``screw.solve``, pure numpy) and
   :mod:`pkm_dyn.pinocchio_model` (``pinocchio_model.solve``), each returning a result whose
   ``.forces`` is a :class:`ForceSeries` (F_a, F_c);
@@ -28,7 +31,8 @@ from .description import Description, load_description
 from .description.catalog import copy_description, shipped_descriptions
 from .errors import DescriptionError, KinematicsError, PkmDynError, SingularityError, TrajectoryError, WorkspaceError
 from .results import ForceSeries
-from .trajectory import CycloidalLissajous, TaskSamples, circle, description_samples, sample_trajectory
+from .trajectory import (CycloidalLissajous, MotionLaw, TaskSamples, circle, description_samples, read_trajectory,
+                         sample_trajectory, samples_from_arrays, waypoint_samples)
 
 try:
     __version__ = metadata.version("pkm-dyn")
@@ -49,6 +53,7 @@ _LAZY = {
 __all__ = [
     "Description", "load_description", "shipped_descriptions", "copy_description",
     "TaskSamples", "description_samples", "circle", "CycloidalLissajous", "sample_trajectory",
+    "read_trajectory", "samples_from_arrays", "waypoint_samples", "MotionLaw",
     "screw", "pinocchio_model", "ForceSeries",
     "validate", "ValidationRun", "write_report", "EXACT_THRESHOLD_REL", "PAPER_THRESHOLD_REL",
     "PkmDynError", "DescriptionError", "TrajectoryError", "KinematicsError", "WorkspaceError", "SingularityError",

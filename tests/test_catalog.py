@@ -69,7 +69,9 @@ def test_copy_writes_the_description_and_nothing_else(tmp_path: Path, capsys: py
     target = tmp_path / "mine"
     assert main(["copy", "trimule", str(target)]) == 0
     written = sorted(p.name for p in target.iterdir())
-    assert written == ["README.md", "trimule.urdf", "trimule.yaml"]  # not trimule_full.* nor trimule_shared_frame.*
+    # not trimule_full.* nor trimule_shared_frame.*; the folder's data file (trimule_csv's
+    # trajectory) comes along, as every data file of the folder does
+    assert written == ["README.md", "trimule.urdf", "trimule.yaml", "trimule_csv.csv"]
     for name in written:
         assert (target / name).read_bytes() == (TRIMULE_DIR / name).read_bytes(), name
     assert main(["validate", str(target / "trimule.yaml"), "--samples", "11", "--quiet", "--out", str(tmp_path / "out")]) == 0

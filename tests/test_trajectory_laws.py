@@ -187,7 +187,7 @@ def test_quintic_circle() -> None:
     np.testing.assert_allclose(ends.position[2], ends.position[0], atol=1e-12)  # a full turn
     np.testing.assert_allclose(ends.velocity[[0, 2]], 0.0, atol=1e-15)  # at rest
     np.testing.assert_allclose(ends.position[1], [0.0, -0.145 - 0.45, 0.75], atol=1e-12)  # half way at half time
-    assert "law quintic" in ends.description
+    assert "(quintic rest-to-rest psi(t))" in ends.description
 
 
 def test_law_errors_are_clear() -> None:

@@ -33,7 +33,7 @@ def test_validate_with_a_csv_of_a_quintic_move(tmp_path: Path, capsys: pytest.Ca
     move = waypoint_samples([HOME_A_M, [0.2, -0.1, 0.85]], law="quintic", segment_duration_s=1.0, samples=201)
     csv = write_positions_csv(tmp_path / "my.csv", move)
     out = tmp_path / "report"
-    assert main(["validate", str(TRIMULE_SPEC), "--trajectory", str(csv), "--out", str(out), "--quiet"]) == 0
+    assert main(["validate", "trimule", "--trajectory", str(csv), "--out", str(out), "--quiet"]) == 0
     doc = json.loads((out / "residuals.json").read_text())
     assert doc["passed"] and doc["samples"] == 201 and doc["duration_s"] == pytest.approx(1.0)
     # the report states the trajectory actually run: the file, the method, the error estimate
@@ -41,7 +41,7 @@ def test_validate_with_a_csv_of_a_quintic_move(tmp_path: Path, capsys: pytest.Ca
     assert str(csv) in ran and "quintic spline" in ran and "derivative error estimate" in ran
     assert "circle" not in ran
     assert "warning" not in capsys.readouterr().err
-    assert main(["validate", str(TRIMULE_SPEC), "--trajectory", str(csv), "--samples", "51", "--out", str(out), "--quiet"]) == 0
+    assert main(["validate", "trimule", "--trajectory", str(csv), "--samples", "51", "--out", str(out), "--quiet"]) == 0
     doc = json.loads((out / "residuals.json").read_text())
     assert doc["samples"] == 51 and "resampled" in next(a for a in doc["assumptions"] if a.startswith("trajectory as run:"))
 

@@ -9,6 +9,8 @@ cases:
   - {description: trimule_shared_frame, level: exact, samples: 201, threshold: 1.0e-8}
   - {description: trimule_full, level: exact, samples: 201, threshold: 1.0e-8}
   - {description: trimule_loaded, level: exact, samples: 201, threshold: 1.0e-8}
+  # the CSV trajectory resampled by its spline at 201 times (its own 751 rows: pkm-dyn validate trimule_csv)
+  - {description: trimule_csv, level: exact, samples: 201, threshold: 1.0e-8}
   - {description: tricept, level: exact, samples: 201, threshold: 1.0e-8}
   - {description: three_rps, level: exact, samples: 201, threshold: 1.0e-8}
   - {description: stewart, level: exact, samples: 201, threshold: 1.0e-8}
