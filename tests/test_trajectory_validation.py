@@ -62,7 +62,11 @@ def test_duration_with_a_trajectory_file_is_an_error(tmp_path: Path, capsys: pyt
     csv = write_positions_csv(tmp_path / "my.csv", move)
     assert main(["validate", str(TRIMULE_SPEC), "--trajectory", str(csv), "--duration", "3", "--out", str(tmp_path / "o"), "--quiet"]) == 2
     err = capsys.readouterr().err.strip()
-    assert err.startswith("pkm-dyn: error: --duration cannot change the trajectory of --trajectory") and "\n" not in err
+    assert err.startswith("pkm-dyn: error: --duration: cannot change the trajectory of --trajectory") and "\n" not in err
+    # the same for a sidecar whose trajectory is a file
+    assert main(["validate", "trimule_csv", "--duration", "3", "--out", str(tmp_path / "o"), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("pkm-dyn: error: --duration: cannot change the file trajectory of ") and "\n" not in err
     (tmp_path / "bad.csv").write_text("t,x_A,y_A,z_A\n0,0,0.305,0.75\n0.1,0,0.305\n")
     assert main(["validate", str(TRIMULE_SPEC), "--trajectory", str(tmp_path / "bad.csv"), "--out", str(tmp_path / "o"), "--quiet"]) == 2
     err = capsys.readouterr().err.strip()
