@@ -181,7 +181,7 @@ def test_trajectory_message_is_the_branch_of_its_type() -> None:
     data["trajectory"]["amplitude"] = [0.1, 0.1, 0.0]
     assert _message(data).startswith("trajectory: unknown key 'radius_m' for type 'lissajous'; valid keys: type, center, amplitude")
     data["trajectory"]["type"] = "spiral"
-    assert _message(data) == "trajectory.type: 'spiral' is not one of 'circle', 'lissajous'"
+    assert _message(data) == "trajectory.type: 'spiral' is not one of 'circle', 'lissajous', 'waypoints', 'file'"
 
 
 # (key path, bad value, message after the path)

@@ -221,5 +221,5 @@ def test_sidecar_file_trajectory_relative_to_the_sidecar(trimule_copy: Path, tri
     with pytest.raises(DescriptionError, match=r"trimule.yaml: trajectory: .*moves.csv: line 3, column 'y_A'"):
         load_description(sidecar)
     edit(sidecar, "  path: data/moves.csv\n", "  path: data/moves.csv\n  duration_s: 2.0\n")
-    with pytest.raises(DescriptionError, match=r"trajectory: unknown key\(s\) \['duration_s'\] for a file trajectory"):
+    with pytest.raises(DescriptionError, match=r"trajectory \(line \d+\): unknown key 'duration_s' for type 'file'; valid keys: type, path"):
         load_description(sidecar)

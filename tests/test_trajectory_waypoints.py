@@ -2,6 +2,8 @@
 limits, derivatives against central differences, sidecar errors."""
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -143,3 +145,23 @@ def test_duration_override_refused() -> None:
     spec = {"type": "waypoints", "points": POINTS, "segment_duration_s": 1.0}
     with pytest.raises(TrajectoryError, match="--duration / duration_s cannot change a waypoints trajectory"):
         trajectory_from_spec(spec, 3, duration_s=2.0)
+
+
+def test_the_sidecar_schema_takes_waypoints_and_names_the_bad_key() -> None:
+    # the strict schema check runs before the loader reads the trajectory: a valid waypoints
+    # mapping must pass it, and a mistake in it must come out with its key path
+    from pkm_dyn.description.safe_yaml import read_yaml
+    from pkm_dyn.description.schema import check_sidecar
+    from pkm_dyn.errors import DescriptionError
+
+    from .conftest import TRIMULE_SPEC
+
+    data = read_yaml(TRIMULE_SPEC).data
+    good = {"type": "waypoints", "points": POINTS, "law": ["quintic", "s_curve", "trapezoidal"],
+            "segment_duration_s": [0.8, None, None], "limits": LIMITS, "dwell_s": [0.1, 0.2, 0.3, 0.15], "samples": 301}
+    check_sidecar({**data, "trajectory": good}, "my.yaml")
+    for bad, message in (({"limits": {"speed": 1.0}}, "trajectory.limits: unknown key 'speed'"),
+                         ({"law": ["quintic", "linear", "quintic"]}, "trajectory.law[1]: 'linear' is not one of"),
+                         ({"segment_duration_s": [0.8, -1.0, None]}, "trajectory.segment_duration_s[1]: -1.0 is outside")):
+        with pytest.raises(DescriptionError, match=re.escape("my.yaml: " + message)):
+            check_sidecar({**data, "trajectory": {**good, **bad}}, "my.yaml")
