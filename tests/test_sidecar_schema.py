@@ -87,7 +87,7 @@ def test_shipped_sidecars_conform(path: Path) -> None:
 
 def test_trajectory_variants_match_the_trajectory_module() -> None:
     """Each trajectory type of the schema has its if/then branch, and its keys are the ones
-    pkm_dyn/trajectory.py reads (so neither accepts a key the other ignores)."""
+    pkm_dyn/trajectory/ reads (so neither accepts a key the other ignores)."""
     trajectory = sidecar_schema()["$defs"]["trajectory"]
     types = trajectory["properties"]["type"]["enum"]
     branches = {b["if"]["properties"]["type"]["const"]: _resolve(b["then"]["$ref"]) for b in trajectory["allOf"]}

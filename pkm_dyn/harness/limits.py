@@ -14,7 +14,7 @@ may use at most :data:`MEMORY_FRACTION` of the memory available when it starts. 
 :data:`MAX_SAMPLES` caps any machine: ten million samples of a 2 s motion are 0.2 us apart, far
 past anything a force history needs (the shipped descriptions use 1001).
 
-Duration. The motion law psi(t) (``pkm_dyn/trajectory.py``) has accelerations ~ r (2 pi / T)^2:
+Duration. The motion law psi(t) (``pkm_dyn/trajectory/lissajous.py``) has accelerations ~ r (2 pi / T)^2:
 below :data:`MIN_DURATION_S` = 1 ms the TriMule circle already reaches 1.8e7 m/s^2 (and forces
 of 1e9 N), the pose changes by whole turns between samples and the motion has no physical
 meaning for a machine; much shorter durations overflow (1e-200 s gives accelerations of 1e400).
