@@ -1,0 +1,172 @@
+r"""Solve a description along a task trajectory with MuJoCo: the exact answer (the KKT system of
+:mod:`.dynamics`) and, beside it, MuJoCo's native soft-constraint answer.
+
+The soft answer is what a MuJoCo user would get from ``mj_inverse``: with the same q, v and a,
+MuJoCo's constraint solver computes the equality-constraint forces from its soft model (solref,
+solimp of :mod:`.model`: a spring-damper reference acceleration and an impedance), not from the
+requirement ``M a + c = S F_a + J^T lambda``; ``qfrc_inverse`` then holds the generalized force
+the joints would need. Its actuated entries are MuJoCo's F_a; its unactuated entries, which
+must be zero for the actuators alone to produce the motion, measure how far the soft answer is
+from a consistent one. Neither is compared at the exact level: they are reported.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from ..description import Description
+from ..results import ForceSeries, Progress
+from ..trajectory import TaskSamples
+from .dynamics import MujocoDynamicsWorkspace
+from .kinematics import MujocoKinematicsWorkspace
+from .model import SOLIMP, SOLREF, MujocoModel, build_mujoco_model
+
+PROGRESS_STEPS = 100
+
+
+@dataclass(frozen=True)
+class SoftAnswer:
+    """MuJoCo's native (soft-constraint) inverse dynamics along the trajectory.
+
+    Attributes:
+        F_a: ``qfrc_inverse`` at the actuated dofs, (N, f) [N or N m].
+        unactuated_residual: max |qfrc_inverse| over the unactuated dofs per sample, (N,)
+            [N, N m] (zero for a consistent answer).
+        solref, solimp: the equality constraints' soft parameters.
+        max_rel: max |F_a soft - F_a exact| / peak |F_a exact| per actuator, (f,) [-].
+    """
+
+    F_a: np.ndarray
+    unactuated_residual: np.ndarray
+    solref: tuple[float, ...]
+    solimp: tuple[float, ...]
+    max_rel: np.ndarray
+
+    def as_json(self) -> dict:
+        return {"solref": list(self.solref), "solimp": list(self.solimp),
+                "F_a_max_rel_to_exact": [float(v) for v in self.max_rel],
+                "max_unactuated_qfrc_inverse": float(np.max(self.unactuated_residual)) if self.unactuated_residual.size else 0.0}
+
+
+@dataclass(frozen=True)
+class MujocoResult:
+    """MuJoCo's answer along a trajectory.
+
+    Attributes:
+        forces: the exact F_a, F_c (solver "mujoco").
+        qpos, qvel, qacc: (N, nv) in MuJoCo's dof order (``joint_names``).
+        lambda_: closure forces (N, m) [N, N m], K axes.
+        residuals: name -> (N,) per-sample residuals (closure_position, closure_velocity,
+            closure_acceleration, kkt, fext, site_acceleration, condition_kinematics,
+            condition_dynamics).
+        soft: MuJoCo's native soft-constraint answer (None when not computed).
+        mass_floor_kg, floored_bodies: the mass floor and the links it was applied to.
+    """
+
+    forces: ForceSeries
+    joint_names: tuple[str, ...]
+    qpos: np.ndarray
+    qvel: np.ndarray
+    qacc: np.ndarray
+    lambda_: np.ndarray
+    residuals: dict[str, np.ndarray]
+    soft: SoftAnswer | None
+    mass_floor_kg: float
+    floored_bodies: tuple[str, ...]
+
+    @property
+    def F_a(self) -> np.ndarray:
+        return self.forces.F_a
+
+    @property
+    def F_c(self) -> np.ndarray:
+        return self.forces.F_c
+
+    @property
+    def max_condition_number(self) -> float:
+        r = self.residuals
+        return float(max(np.max(r["condition_kinematics"]), np.max(r["condition_dynamics"])))
+
+
+def home_qpos(mm: MujocoModel, kin: MujocoKinematicsWorkspace) -> np.ndarray:
+    """The description's home with the closures refined by Newton on MuJoCo's side."""
+    q, _, _ = kin.newton(mm.qpos_from_positions(mm.description.home), None)
+    return q
+
+
+def solve_model(mm: MujocoModel, samples: TaskSamples, *, progress: Progress | None = None,
+                soft: bool = True) -> MujocoResult:
+    """Solve ``samples`` on a built MuJoCo model (see :func:`solve`)."""
+    description = mm.description
+    n, f, nv, m = samples.count, mm.dof, mm.nv, mm.closure_rows
+    kin = MujocoKinematicsWorkspace(mm)
+    dyn = MujocoDynamicsWorkspace(mm)
+    soft_data = mujoco.MjData(mm.model) if soft else None
+    Q, V, Acc = np.empty((n, nv)), np.empty((n, nv)), np.empty((n, nv))
+    F_a, F_c, lam = np.empty((n, f)), np.empty((n, len(mm.virtual_joints))), np.empty((n, m))
+    soft_F_a, soft_res = np.empty((n, f)), np.empty(n)
+    unactuated = np.setdiff1d(np.arange(nv), mm.actuated_dof)
+    res = {k: np.empty(n) for k in ("closure_position", "closure_velocity", "closure_acceleration", "kkt", "fext",
+                                    "site_acceleration", "condition_kinematics", "condition_dynamics")}
+    q_from = home_qpos(mm, kin)
+    kin.set_state(q_from)
+    x_from = kin.task_values()
+    q_guess = q_from
+    step = max(1, n // PROGRESS_STEPS)
+    t, x, xd, xdd = samples.time_s, samples.position, samples.velocity, samples.acceleration
+    for k in range(n):
+        time_k = float(t[k])
+        if k > 0:
+            dt = time_k - float(t[k - 1])
+            q_from, x_from = Q[k - 1], x[k - 1]
+            q_guess = Q[k - 1] + V[k - 1] * dt + 0.5 * Acc[k - 1] * dt * dt
+        ks = kin.solve(q_guess, x[k], xd[k], xdd[k], k, time_k, q_from=q_from, x_from=x_from)
+        fs = dyn.solve(ks.qpos, ks.qvel, ks.qacc, ks.J, k, time_k)
+        Q[k], V[k], Acc[k] = ks.qpos, ks.qvel, ks.qacc
+        F_a[k], F_c[k], lam[k] = fs.F_a, fs.F_c, fs.lambda_
+        res["closure_position"][k] = ks.position_residual
+        res["closure_velocity"][k] = ks.velocity_residual
+        res["closure_acceleration"][k] = ks.acceleration_residual
+        res["kkt"][k], res["fext"][k] = fs.kkt_residual, fs.fext_residual
+        res["site_acceleration"][k] = fs.closure_acceleration_residual
+        res["condition_kinematics"][k], res["condition_dynamics"][k] = ks.condition_number, fs.condition_number
+        if soft_data is not None:
+            soft_data.qpos[:], soft_data.qvel[:], soft_data.qacc[:] = ks.qpos, ks.qvel, ks.qacc
+            mujoco.mj_inverse(mm.model, soft_data)
+            soft_F_a[k] = soft_data.qfrc_inverse[mm.actuated_dof]
+            soft_res[k] = float(np.max(np.abs(soft_data.qfrc_inverse[unactuated]))) if unactuated.size else 0.0
+        if progress is not None and ((k + 1) % step == 0 or k + 1 == n):
+            progress(k + 1, n)
+    forces = ForceSeries(
+        solver="mujoco", mechanism=description.name, time_s=np.array(t, dtype=float), F_a=F_a, F_c=F_c,
+        actuator_names=tuple(description.actuated_joints), actuator_units=description.actuator_units,
+        constraint_names=tuple(vj.name for vj in mm.virtual_joints), constraint_units=description.constraint_units,
+    )
+    soft_answer = None
+    if soft_data is not None:
+        peak = np.maximum(np.max(np.abs(F_a), axis=0), np.finfo(float).tiny) if n else np.ones(f)
+        soft_answer = SoftAnswer(F_a=soft_F_a, unactuated_residual=soft_res, solref=tuple(mm.model.eq_solref[0]) if mm.model.neq else SOLREF,
+                                 solimp=tuple(mm.model.eq_solimp[0]) if mm.model.neq else SOLIMP,
+                                 max_rel=np.max(np.abs(soft_F_a - F_a), axis=0) / peak if n else np.zeros(f))
+    names = tuple(description.joint_order)
+    order = sorted(names, key=lambda j: mm.joint_dof[j])
+    return MujocoResult(forces=forces, joint_names=tuple(order), qpos=Q, qvel=V, qacc=Acc, lambda_=lam, residuals=res,
+                        soft=soft_answer, mass_floor_kg=mm.mass_floor_kg, floored_bodies=mm.floored_bodies)
+
+
+def solve(mechanism: Description | MujocoModel, samples: TaskSamples, *, progress: Progress | None = None,
+          soft: bool = True, use_armature: bool = True) -> MujocoResult:
+    """F_a and F_c of a mechanism along ``samples`` by MuJoCo (exact KKT solve), and MuJoCo's
+    soft-constraint answer beside it (``soft=False`` skips it).
+
+    Raises :class:`~pkm_dyn.errors.DescriptionError` (MuJoCo cannot read the description),
+    :class:`~pkm_dyn.errors.WorkspaceError` or :class:`~pkm_dyn.errors.SingularityError`
+    naming the sample and time.
+    """
+    mm = mechanism if isinstance(mechanism, MujocoModel) else build_mujoco_model(mechanism, use_armature=use_armature)
+    return solve_model(mm, samples, progress=progress, soft=soft)
+
+
+__all__ = ["MujocoResult", "SoftAnswer", "solve", "solve_model", "home_qpos"]
