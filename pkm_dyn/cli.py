@@ -175,6 +175,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="exact: same inertial data both sides; paper: screw solver under the paper's assumptions")
     p.add_argument("--screw-spec", default=None,
                    help="a different description for the screw solver (a perturbed model with the same joints)")
+    p.add_argument("--engines", default=None,
+                   help="engines to run and compare pairwise: screw,pinocchio (default) or screw,pinocchio,mujoco "
+                        "(needs pip install 'pkm-dyn[mujoco]')")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=_validate)
     p = sub.add_parser("loads", help="design loads (actuators, motors, joint bearings, URDF limits) under the sidecar's "

@@ -30,6 +30,7 @@ from pkm_dyn.trajectory.spec import FIXED_DURATION_TYPES
 
 from .compare import Comparison, compare, format_table
 from .compare_reactions import ReactionComparison, compare_reactions, format_reaction_table
+from .engines import DEFAULT_ENGINES, format_pairs, load_mujoco_model, parse_engines, run_mujoco
 from .limits import check_duration, check_samples
 from .progress import ProgressBar
 
@@ -90,10 +91,13 @@ class ValidationRun:
     timings_s: dict[str, float]
     #: the joint reactions compared (second channel group); None when a solver gave none
     reactions: ReactionComparison | None = None
+    #: the third engine (``--engines ...,mujoco``): :class:`~.engines.ThirdEngine`, else None
+    mujoco: "ThirdEngine | None" = None
 
     @property
     def passed(self) -> bool:
-        return self.comparison.passed and (self.reactions is None or self.reactions.passed)
+        return (self.comparison.passed and (self.reactions is None or self.reactions.passed)
+                and (self.mujoco is None or self.mujoco.passed))
 
     def assumptions(self) -> list[str]:
         """The modelling assumptions to state wherever results are shown."""
@@ -161,6 +165,12 @@ class ValidationSetup:
     screw_model: object  # pkm_dyn.screw.ScrewModel
     samples: TaskSamples
     threshold_rel: float
+    #: the MuJoCo model (``engines`` with ``"mujoco"``), built here so that MuJoCo's own reading
+    #: of the description fails before anything is solved; its pair with Pinocchio is compared at
+    #: ``mujoco_threshold_rel`` (both read the full description: the exact level's, unless the
+    #: caller gave a threshold)
+    mujoco_model: object = None  # pkm_dyn.mujoco_model.MujocoModel (mujoco stays out of this module)
+    mujoco_threshold_rel: float = EXACT_THRESHOLD_REL
 
 
 def _check_task_samples(description: Description, trajectory: TaskSamples | TaskTrajectory | None,
@@ -206,6 +216,7 @@ def prepare_validation(
     screw_spec: str | Path | Description | None = None,
     threshold_rel: float | None = None,
     option_names: dict[str, str] | None = None,
+    engines: tuple[str, ...] = DEFAULT_ENGINES,
 ) -> ValidationSetup:
     """Load and check everything a validation needs (arguments as :func:`run_validation`), in
     the order a user would fix it: the options' bounds (:mod:`.limits`), the descriptions, the
@@ -214,7 +225,8 @@ def prepare_validation(
     error is the root cause. Nothing is solved along the trajectory yet.
 
     ``option_names``: how to name ``duration_s`` and ``samples`` in messages (the CLI passes
-    ``--duration`` and ``--samples``); by default the keyword names.
+    ``--duration`` and ``--samples``); by default the keyword names. ``engines``: with
+    ``"mujoco"``, the MuJoCo model is built too (a missing extra is one line, first).
     """
     from pkm_dyn import pinocchio_model, screw
     from pkm_dyn.pinocchio_model.diagnosis import check_home as pinocchio_check_home
@@ -227,6 +239,7 @@ def prepare_validation(
         raise PkmDynError(f"threshold_rel must be a positive number, got {threshold_rel!r}")
     if duration_s is not None:
         check_duration(duration_s, option=names["duration_s"])
+    mujoco_engine = load_mujoco_model() if "mujoco" in engines else None
     description = _as_description(description if description is not None else default_spec(level))
     screw_description = _as_description(screw_spec) if screw_spec is not None else description
     if screw_description.actuated_joints != description.actuated_joints or [
@@ -243,8 +256,11 @@ def prepare_validation(
     screw_check_home(screw_model)
     pinocchio_check_home(closed_loop)
     threshold = THRESHOLDS[level] if threshold_rel is None else float(threshold_rel)
+    mujoco_model = mujoco_engine.build_mujoco_model(description) if mujoco_engine is not None else None
     return ValidationSetup(level=level, description=description, screw_description=screw_description,
-                           closed_loop=closed_loop, screw_model=screw_model, samples=task, threshold_rel=threshold)
+                           closed_loop=closed_loop, screw_model=screw_model, samples=task, threshold_rel=threshold,
+                           mujoco_model=mujoco_model,
+                           mujoco_threshold_rel=EXACT_THRESHOLD_REL if threshold_rel is None else float(threshold_rel))
 
 
 def paper_assumptions(level: str):
@@ -292,9 +308,14 @@ def solve_validation(setup: ValidationSetup, *, show_progress: bool = True) -> V
             ablation.append(AblationRow(label, _flags(case), compare(reference.forces, result.forces, threshold, indeterminate,
                                                                      length_m, tuple(result.indeterminate_constraints))))
         timings["ablation_s"] = time.perf_counter() - start
+    third = None
+    if setup.mujoco_model is not None:
+        third = run_mujoco(setup.mujoco_model, task, reference, candidate, threshold, setup.mujoco_threshold_rel,
+                           indeterminate, length_m, progress=ProgressBar("mujoco model", enabled=show_progress))
+        timings["mujoco_s"] = third.seconds
     return ValidationRun(level=level, description=description, screw_description=screw_description, samples=task,
                          reference=reference, candidate=candidate, comparison=comparison, ablation=tuple(ablation),
-                         timings_s=timings, reactions=reactions)
+                         timings_s=timings, reactions=reactions, mujoco=third)
 
 
 def run_validation(
@@ -307,6 +328,7 @@ def run_validation(
     screw_spec: str | Path | Description | None = None,
     threshold_rel: float | None = None,
     show_progress: bool = True,
+    engines: tuple[str, ...] = DEFAULT_ENGINES,
 ) -> ValidationRun:
     """Solve a trajectory with both solvers and compare them channel by channel.
 
@@ -324,13 +346,15 @@ def run_validation(
         threshold_rel: pass bound on every channel's max |residual| / peak (default the level's:
             ``EXACT_THRESHOLD_REL`` or ``PAPER_THRESHOLD_REL``).
         show_progress: draw a progress bar on stderr for long runs.
+        engines: add ``"mujoco"`` for the third engine (:mod:`.engines`; a missing extra is a
+            one-line error before anything runs); ``.mujoco`` then holds its pairs.
 
     Returns the :class:`ValidationRun` (``.passed``, ``.comparison``, ``.reference``,
     ``.candidate``); :func:`pkm_dyn.write_report` writes its report folder. Every input is checked
     first (:func:`prepare_validation`), then both solvers run (:func:`solve_validation`).
     """
     setup = prepare_validation(description, trajectory, level=level, duration_s=duration_s, samples=samples,
-                               screw_spec=screw_spec, threshold_rel=threshold_rel)
+                               screw_spec=screw_spec, threshold_rel=threshold_rel, engines=engines)
     return solve_validation(setup, show_progress=show_progress)
 
 
@@ -372,6 +396,11 @@ def verdict_line(run: ValidationRun) -> str:
         worst = run.reactions.worst
         reasons.append("joint reactions: indeterminacy flags differ" if worst is None or worst.passed
                        else f"worst joint reaction: {worst.joint}, {worst.max_rel:.3e}")
+    if run.mujoco is not None and not run.mujoco.passed:
+        failing = [(name, s) for name, comp in run.mujoco.pairs.items() for s in comp.channels if not s.passed]
+        if failing:
+            name, s = max(failing, key=lambda item: item[1].max_rel)
+            reasons.append(f"worst {name}: {s.channel}, {s.max_rel:.3e}")
     return f"FAIL ({'; '.join(reasons)})"
 
 
@@ -382,6 +411,7 @@ def run_cli_validation(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     check_out_folder(out)  # a bad --out fails before anything is solved, and nothing is created
+    engines = parse_engines(getattr(args, "engines", None))
     spec, trajectory, samples = args.spec, None, args.samples
     trajectory_file = getattr(args, "trajectory", None)
     if trajectory_file is not None:
@@ -394,7 +424,7 @@ def run_cli_validation(args: argparse.Namespace) -> int:
         trajectory, samples = read_trajectory(trajectory_file, spec, samples=samples), None
     setup = prepare_validation(spec, trajectory, level=args.level, duration_s=args.duration, samples=samples,
                                screw_spec=getattr(args, "screw_spec", None),
-                               option_names={"duration_s": "--duration", "samples": "--samples"})
+                               option_names={"duration_s": "--duration", "samples": "--samples"}, engines=engines)
     for warning in setup.samples.warnings:
         print(f"pkm-dyn: warning: {warning}", file=sys.stderr)
     run = solve_validation(setup, show_progress=not args.quiet)
@@ -408,6 +438,8 @@ def run_cli_validation(args: argparse.Namespace) -> int:
     if run.ablation:
         print("\nablation (max |residual| / peak, each simplification alone):")
         print(format_ablation(run))
+    if run.mujoco is not None:
+        print(format_pairs(run))
     sys.stdout.flush()
     paths = write_report(run, out, run_record(run, getattr(args, "argv", None)))
     print(f"\n{verdict_line(run)}; report in {paths['residuals.json'].parent}")

@@ -30,6 +30,7 @@ def plot_fig3(run) -> Figure:
     ref, cand = run.reference.forces, run.candidate.forces
     labels = channel_labels(ref)
     R, C = stacked(ref), stacked(cand)
+    third = stacked(run.mujoco.result.forces) if getattr(run, "mujoco", None) is not None else None
     rows, cols = _grid(len(labels))
     fig = Figure(figsize=(4.2 * cols, 3.2 * rows))
     axes = fig.subplots(rows, cols, squeeze=False, sharex=True)
@@ -39,6 +40,8 @@ def plot_fig3(run) -> Figure:
         ax = axes.flat[k]
         ax.plot(t, R[:, k], color="0.2", lw=2.2, label="Pinocchio closed-loop model")
         ax.plot(t, C[:, k], color="tab:red", lw=1.2, ls="--", label=cand_label)
+        if third is not None:
+            ax.plot(t, third[:, k], color="tab:green", lw=1.0, ls=":", label="MuJoCo (own URDF parser and dynamics)")
         ax.set_title(f"({LETTERS[k]}) {channel} {name}", fontsize=10)
         ax.set_ylabel(f"{_quantity(channel, unit)} [{unit}]")
         ax.grid(alpha=0.3)

@@ -36,6 +36,8 @@ from pkm_dyn.results import write_csv
 
 from .compare import channel_labels, format_table, stacked
 from .compare_reactions import format_reaction_table
+from .engines import format_pairs, plot_soft_constraints
+from .engines import json_section as engines_json
 from .harness import ASSUMPTION_FLAGS, ValidationRun, format_ablation, verdict_line
 from .plots import plot_ablation, plot_fig3, plot_reaction_residuals, plot_residuals
 
@@ -82,6 +84,7 @@ def residuals_json(run: ValidationRun) -> dict:
         if not stats["compared"]:
             stats["indeterminate"] = ("statically indeterminate: the value depends on a modelling choice "
                                       "(screw: body_owners; Pinocchio: the minimum-norm closure forces); not compared")
+    doc.update(engines_json(run))
     if run.ablation:
         doc["ablation"] = [
             {"label": row.label, "assumptions": row.assumptions, "passed": row.comparison.passed,
@@ -94,7 +97,10 @@ def residuals_json(run: ValidationRun) -> dict:
 def timeseries_columns(run: ValidationRun) -> dict[str, np.ndarray]:
     labels = channel_labels(run.reference.forces)
     columns = {"time [s]": run.reference.forces.time_s}
-    for solver, forces in (("screw", run.candidate.forces), ("pinocchio", run.reference.forces)):
+    engines = [("screw", run.candidate.forces), ("pinocchio", run.reference.forces)]
+    if run.mujoco is not None:
+        engines.append(("mujoco", run.mujoco.result.forces))
+    for solver, forces in engines:
         values = stacked(forces)
         for k, (channel, name, unit) in enumerate(labels):
             columns[f"{solver} {channel} {name} [{unit}]"] = values[:, k]
@@ -112,6 +118,9 @@ def report_markdown(run: ValidationRun) -> str:
                   "Parent side on child side, at the joint origin; the residual is the largest difference of the six "
                   "components in K over the joint's peak force (or moment); the magnitudes are for reading.", "",
                   "```", format_reaction_table(run.reactions), "```", "", "![reaction residuals](reaction_residuals.png)", ""]
+    if run.mujoco is not None:
+        lines += ["## The third engine: MuJoCo", "", "```", format_pairs(run).strip(), "```", "",
+                  "![MuJoCo soft constraints](mujoco_soft.png)", ""]
     if run.ablation:
         lines += ["## Ablation: each simplification alone (max |residual| / peak)", "", "```", format_ablation(run), "```", ""]
     lines += ["## Assumptions", ""] + [f"- {a}" for a in doc["assumptions"]] + [""]
@@ -292,6 +301,9 @@ def _write_files(run: ValidationRun, folder: Path, residuals: str, marker: str) 
     if run.ablation:
         paths["ablation.png"] = folder / "ablation.png"
         plot_ablation(run).savefig(paths["ablation.png"], dpi=110)
+    if run.mujoco is not None and run.mujoco.result.soft is not None:
+        paths["mujoco_soft.png"] = folder / "mujoco_soft.png"
+        plot_soft_constraints(run).savefig(paths["mujoco_soft.png"], dpi=110)
     # the reference model's full record: q, v, a of every tree joint, closure forces, residuals
     paths["pinocchio_model.npz"] = folder / "pinocchio_model.npz"
     run.reference.save_npz(paths["pinocchio_model.npz"])

@@ -147,8 +147,8 @@ def solve_model(mm: MujocoModel, samples: TaskSamples, *, progress: Progress | N
     soft_answer = None
     if soft_data is not None:
         peak = np.maximum(np.max(np.abs(F_a), axis=0), np.finfo(float).tiny) if n else np.ones(f)
-        soft_answer = SoftAnswer(F_a=soft_F_a, unactuated_residual=soft_res, solref=tuple(mm.model.eq_solref[0]) if mm.model.neq else SOLREF,
-                                 solimp=tuple(mm.model.eq_solimp[0]) if mm.model.neq else SOLIMP,
+        soft_answer = SoftAnswer(F_a=soft_F_a, unactuated_residual=soft_res, solref=tuple(float(v) for v in (mm.model.eq_solref[0] if mm.model.neq else SOLREF)),
+                                 solimp=tuple(float(v) for v in (mm.model.eq_solimp[0] if mm.model.neq else SOLIMP)),
                                  max_rel=np.max(np.abs(soft_F_a - F_a), axis=0) / peak if n else np.zeros(f))
     names = tuple(description.joint_order)
     order = sorted(names, key=lambda j: mm.joint_dof[j])
