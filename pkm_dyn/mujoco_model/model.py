@@ -19,9 +19,10 @@ Then, through ``MjSpec`` (MuJoCo's model-editing API):
   below ``mjMINVAL`` (1e-15); the description has such links (U-joint crosses, massless limb
   bases). Those bodies get :data:`MASS_FLOOR_KG` at their frame origin with the isotropic
   :data:`INERTIA_FLOOR_KG_M2`. Fixed (jointless) massless links keep zero mass (MuJoCo accepts
-  them). The floor's effect on F_a is of order ``MASS_FLOOR_KG * (|g| + |a|) * lever / peak``,
-  ~1e-12 of the peak on the shipped descriptions (tests/test_mujoco_model.py solves with the
-  floor and with half of it);
+  them). The floor's effect on F_a is linear in it: on the TriMule (floored links on the R1
+  axis, where their moments of inertia act) 1.7e-4 of the peak per kg of floor, i.e. 2e-14 at
+  the shipped floor, six decades inside the exact level's 1e-8 (tests/test_mujoco_model.py
+  solves with the floor and with half of it);
 * a site at the origin of every frame the sidecar names (closure frames, task frames, the
   reference frame A, virtual-joint links, the platform), ``pkm_<link>``: the sites carry the
   closure anchors and the Jacobians, whatever MuJoCo does with the bodies of fixed links;
@@ -68,11 +69,13 @@ from ..errors import DescriptionError
 
 #: Mass given to a massless moving link [kg] (MuJoCo needs > 1e-15). 1e-10 kg against links of
 #: 1-100 kg: its inertial force, ~1e-10 kg x (9.81 + ~10 m/s^2) x ~1 m ~ 2e-9 N, is ~1e-11 of a
-#: peak actuator force of ~1e2 N, three decades below the exact level's 1e-8.
+#: peak actuator force of ~1e2 N, three decades below the exact level's 1e-8 (measured on the
+#: TriMule: 2e-14 of peak). Large enough that MuJoCo's mass matrix stays positive definite.
 MASS_FLOOR_KG = 1e-10
-#: Principal moments given to a massless moving link [kg m^2]: the floor mass at a radius of
-#: 0.1 m (1e-10 kg x (0.1 m)^2).
-INERTIA_FLOOR_KG_M2 = 1e-12
+#: Radius of gyration of the floor [m]: its principal moments are ``mass x (0.1 m)^2``.
+FLOOR_RADIUS_M = 0.1
+#: Principal moments given to a massless moving link [kg m^2] (1e-12 for the shipped floor).
+INERTIA_FLOOR_KG_M2 = MASS_FLOOR_KG * FLOOR_RADIUS_M**2
 
 #: The compiler block injected into the in-memory copy of the URDF.
 COMPILER_ATTRIBUTES = {
@@ -211,8 +214,8 @@ def build_mujoco_model(description: Description, *, use_armature: bool = True,
                        solimp: tuple[float, ...] = SOLIMP) -> MujocoModel:
     """Compile ``description`` with MuJoCo (see the module docstring for every setting).
 
-    ``mass_floor_kg``: the mass given to massless moving links (their inertia scales with it,
-    :data:`INERTIA_FLOOR_KG_M2` per :data:`MASS_FLOOR_KG`).
+    ``mass_floor_kg``: the mass given to massless moving links (principal moments
+    ``mass_floor_kg * FLOOR_RADIUS_M**2``).
 
     Raises :class:`DescriptionError` when MuJoCo cannot parse or compile the URDF, or when its
     bodies and joints differ from the description's links and moving joints.
@@ -245,7 +248,7 @@ def build_mujoco_model(description: Description, *, use_armature: bool = True,
         raise DescriptionError(src, f"MuJoCo's model has no body for link(s) {missing}")
     # mass floor on massless moving links
     floored = []
-    inertia_floor = INERTIA_FLOOR_KG_M2 * mass_floor_kg / MASS_FLOOR_KG
+    inertia_floor = mass_floor_kg * FLOOR_RADIUS_M**2
     for name, link in description.links.items():
         body = bodies[name]
         has_joint = any(j.child == name and j.is_moving for j in description.joints.values())
