@@ -15,6 +15,7 @@ package and turns a missing extra into one line.
 """
 from __future__ import annotations
 
+import importlib
 import time
 from dataclasses import dataclass
 from types import ModuleType
@@ -46,7 +47,7 @@ def parse_engines(text: str | None) -> tuple[str, ...]:
 def load_mujoco_model() -> ModuleType:
     """``pkm_dyn.mujoco_model``, or a one-line :class:`PkmDynError` when the extra is missing."""
     try:
-        from pkm_dyn import mujoco_model
+        mujoco_model = importlib.import_module("pkm_dyn.mujoco_model")
     except ImportError as err:
         raise PkmDynError(f"--engines mujoco needs the optional MuJoCo engine: pip install 'pkm-dyn[mujoco]' ({err})") from err
     return mujoco_model
