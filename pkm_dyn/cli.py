@@ -1,9 +1,9 @@
 """The ``pkm-dyn`` command line: ``list``, ``copy``, ``describe``, ``assemble``, ``init``, ``validate``,
-``suite`` and ``loads``. A description is a sidecar path, a URDF path with a same-stem sidecar
+``suite``, ``loads`` and ``replay``. A description is a sidecar path, a URDF path with a same-stem sidecar
 beside it, or a shipped description's name (``pkm-dyn list``).
 
 ``main(argv)`` is testable in-process. Exit status: 0 success, 1 a validation channel failed
-(for ``loads``: its cross-check), 2 bad input or options (one-line message on stderr naming the
+(for ``loads``: its cross-check; for ``replay``: the Pinocchio replay is flagged), 2 bad input or options (one-line message on stderr naming the
 file, key, option or sample, no traceback), 130 interrupted (Ctrl-C; one line, no traceback, no
 partial report).
 """
@@ -136,6 +136,12 @@ def _suite(args: argparse.Namespace) -> int:
     return 0 if all(r.passed for r in results) else 1
 
 
+def _replay(args: argparse.Namespace) -> int:
+    from pkm_dyn.harness.replay import run_cli_replay
+
+    return run_cli_replay(args)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="pkm-dyn",
@@ -193,6 +199,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=None, help="also write each case's report into OUT/<case>")
     p.add_argument("--quiet", action="store_true", help="no per-case progress on stderr")
     p.set_defaults(run=_suite)
+    p = sub.add_parser("replay", help="integrate the forward dynamics under the computed F_a and report the drift from the plan")
+    p.add_argument("spec", help=SPEC_HELP)
+    p.add_argument("--out", default="out/replay", help="report folder (default: out/replay)")
+    p.add_argument("--step", type=float, default=4e-3, help="integration step h [s] (default 0.004; RK4; also run at h/2)")
+    p.add_argument("--duration", type=float, default=None, help="trajectory duration [s] (default: the sidecar's)")
+    p.add_argument("--perturb", type=float, default=0.0, help="scale F_a by (1 + PERTURB) (e.g. 0.01: a 1%% error)")
+    p.add_argument("--engines", default=None, help="add mujoco to replay with MuJoCo's integrator as well")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(run=_replay)
     return parser
 
 

@@ -1,0 +1,81 @@
+r"""Forward replay on the MuJoCo model: ``mj_step`` under given actuator forces.
+
+Integrator: MuJoCo's fixed-step ``RK4`` (``mjINT_RK4``) with step h. MuJoCo holds ``ctrl``
+constant over a step; it is set to F_a at the step's midpoint (the forces are given at a
+spacing of h/2), so the force hold costs O(h^2) rather than O(h). The closures are MuJoCo's
+soft equality constraints (solref, solimp of :mod:`.model`, or ``solref`` given here): a
+constraint force arises from a small violation of the closure, so MuJoCo's replay drifts by
+that violation whatever the step, and its drift is not expected to shrink with the integrator's
+order. That is reported, not hidden: it is what a MuJoCo simulation of the computed F_a does.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from ..errors import PkmDynError
+from ..trajectory import TaskSamples
+from .kinematics import MujocoKinematicsWorkspace
+from .model import build_mujoco_model
+from .solver import solve_model
+
+#: MuJoCo's integrator here and its nominal order with a midpoint control hold.
+INTEGRATOR = "RK4"
+ORDER = 2
+
+
+@dataclass(frozen=True)
+class MujocoReplay:
+    """time_s (n,) [s]; task_m (n, f) [m]; closure_error (n,) [m, rad]; solref used."""
+
+    time_s: np.ndarray
+    task_m: np.ndarray
+    closure_error: np.ndarray
+    solref: tuple[float, float]
+
+
+def replay(description, first: TaskSamples, time_s: np.ndarray, F_a: np.ndarray,
+           solref: tuple[float, float] | None = None) -> MujocoReplay:
+    """Integrate from the trajectory's state at ``first`` (one sample, solved on MuJoCo's side)
+    under ``F_a`` given at ``time_s`` (uniform spacing h/2, odd count), step h.
+
+    ``solref``: the closures' (timeconst [s], dampratio [-]); default MuJoCo's (0.02, 1).
+    """
+    time_s = np.asarray(time_s, dtype=float)
+    n = time_s.shape[0]
+    if n < 3 or n % 2 == 0:
+        raise PkmDynError("replay: the actuator forces must be given on a uniform grid of spacing h/2 with an odd count")
+    h = 2.0 * float(time_s[1] - time_s[0])
+    kwargs = {} if solref is None else {"solref": tuple(solref)}
+    mm = build_mujoco_model(description, **kwargs)
+    start = solve_model(mm, first, soft=False)
+    model = mm.model
+    model.opt.timestep = h
+    model.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
+    data = mujoco.MjData(model)
+    data.qpos[:], data.qvel[:] = start.qpos[0], start.qvel[0]
+    kin = MujocoKinematicsWorkspace(mm)
+    steps = (n - 1) // 2
+    task = np.empty((steps + 1, mm.dof))
+    gaps = np.empty(steps + 1)
+
+    def record(k: int) -> None:
+        kin.set_state(np.array(data.qpos))
+        task[k] = kin.task_values()
+        residual = kin.closure_residual()
+        gaps[k] = float(np.max(np.abs(residual))) if residual.size else 0.0
+
+    record(0)
+    for s in range(steps):
+        data.ctrl[:] = F_a[2 * s + 1]
+        mujoco.mj_step(model, data)
+        if not np.all(np.isfinite(data.qacc)):
+            raise PkmDynError(f"replay (MuJoCo): non-finite acceleration at t = {time_s[2 * s]:.6g} s")
+        record(s + 1)
+    used = tuple(float(v) for v in model.eq_solref[0]) if model.neq else (0.0, 0.0)
+    return MujocoReplay(time_s=time_s[::2], task_m=task, closure_error=gaps, solref=used)
+
+
+__all__ = ["INTEGRATOR", "ORDER", "MujocoReplay", "replay"]
