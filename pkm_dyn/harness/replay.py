@@ -255,7 +255,7 @@ def write_replay_report(run: ReplayRun, out_dir: Path) -> dict[str, Path]:
     for r in run.replays:
         if r.time_s.shape == run.reference.time_s.shape:
             columns[f"{r.engine} task drift [m]"] = r.task_drift_m
-            columns[f"{r.engine} closure drift [m, rad]"] = r.closure_drift
+            columns[f"{r.engine} closure drift [m or rad]"] = r.closure_drift
     write_csv(paths["replay.csv"], columns)
     return paths
 
