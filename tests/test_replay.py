@@ -74,3 +74,25 @@ def test_cli_replay_bad_options_are_one_line(args: list[str], message: str, tmp_
     status = main(["replay", str(TRIMULE_SPEC), "--out", str(tmp_path), "--quiet", *args])
     err = capsys.readouterr().err
     assert status == 2 and err.count("\n") == 1 and message in err
+
+
+def test_baumgarte_closes_an_open_start() -> None:
+    """The stated stabilisation acts: started 1e-6 rad off a closed pose (the closures open by
+    ~1e-6 m) and held by the static forces, the closure error decays like (1 + w t) exp(-w t)
+    (w = 20 rad/s: 5e-4 of it after 0.5 s); without it the gap would stay."""
+    from pkm_dyn import pinocchio_model
+    from pkm_dyn.description import load_description
+    from pkm_dyn.pinocchio_model.replay import BAUMGARTE_OMEGA, replay
+    from pkm_dyn.trajectory import description_samples
+
+    description = load_description(TRIMULE_SPEC)
+    clm = pinocchio_model.build_closed_loop_model(description)
+    static = pinocchio_model.solve(clm, description_samples(description, samples=2))
+    q0 = static.q[0].copy()
+    q0[clm.model.idx_qs[clm.joint_ids["L1_U2"]]] += 1e-6
+    time_s = np.linspace(0.0, 0.5, 251)  # h = 4 ms
+    run = replay(clm, q0, np.zeros(clm.nv), time_s, np.repeat(static.F_a[:1], time_s.size, axis=0))
+    assert run.closure_error[0] > 1e-7
+    t_end = run.time_s[-1]
+    decay = (1.0 + BAUMGARTE_OMEGA * t_end) * np.exp(-BAUMGARTE_OMEGA * t_end)
+    assert decay < 1e-2 and run.closure_error[-1] < 3.0 * decay * run.closure_error[0]
