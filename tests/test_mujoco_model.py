@@ -104,6 +104,22 @@ def test_mass_floor_effect_is_below_the_threshold() -> None:
     assert np.max(np.abs(F[MASS_FLOOR_KG] - F[MASS_FLOOR_KG / 2])) / peak < 1e-10
 
 
+@pytest.mark.parametrize("spec", SPECS)
+def test_mass_floor_effect_on_every_description(spec: str) -> None:
+    """Every channel, every shipped description: the floor's effect (twice the change from
+    halving it) stays below 1e-9 of the channel's peak, a decade inside the exact level's 1e-8
+    (the largest, the 3-RPS's F_c, is 5.7e-11)."""
+    description = load_description(REPO / spec)
+    samples = description_samples(description, samples=5)
+    full, half = (solve(build_mujoco_model(description, mass_floor_kg=floor), samples, soft=False)
+                  for floor in (MASS_FLOOR_KG, MASS_FLOOR_KG / 2))
+    for a, b in ((full.F_a, half.F_a), (full.F_c, half.F_c)):
+        if a.size == 0:  # a 6-DOF mechanism has no constraint channel
+            continue
+        peak = np.max(np.abs(a), axis=0)
+        assert np.all(2.0 * np.max(np.abs(a - b), axis=0) < 1e-9 * np.maximum(peak, 1e-6 * np.max(peak)))
+
+
 @pytest.mark.parametrize("spec", ["urdf/trimule/trimule_full.yaml", "urdf/exechon/exechon.yaml"])
 def test_closure_rows_match_mujocos_equality_rows(spec: str) -> None:
     """The closure Jacobian built from site Jacobians spans MuJoCo's own equality rows (efc_J of

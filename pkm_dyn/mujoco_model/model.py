@@ -19,10 +19,11 @@ Then, through ``MjSpec`` (MuJoCo's model-editing API):
   below ``mjMINVAL`` (1e-15); the description has such links (U-joint crosses, massless limb
   bases). Those bodies get :data:`MASS_FLOOR_KG` at their frame origin with the isotropic
   :data:`INERTIA_FLOOR_KG_M2`. Fixed (jointless) massless links keep zero mass (MuJoCo accepts
-  them). The floor's effect on F_a is linear in it: on the TriMule (floored links on the R1
-  axis, where their moments of inertia act) 1.7e-4 of the peak per kg of floor, i.e. 2e-14 at
-  the shipped floor, six decades inside the exact level's 1e-8 (tests/test_mujoco_model.py
-  solves with the floor and with half of it);
+  them). The floor's effect on F_a and F_c is linear in it; measured on the shipped
+  descriptions it is largest on the 3-RPS (its floored S-joint links turn fastest): 1.7e-11 of
+  the F_a peak and 5.7e-11 of an F_c peak, two decades inside the exact level's 1e-8 (the
+  TriMule: 2e-14). tests/test_mujoco_model.py solves every description with the floor and with
+  half of it;
 * a site at the origin of every frame the sidecar names (closure frames, task frames, the
   reference frame A, virtual-joint links, the platform), ``pkm_<link>``: the sites carry the
   closure anchors and the Jacobians, whatever MuJoCo does with the bodies of fixed links;
@@ -69,8 +70,9 @@ from ..errors import DescriptionError
 
 #: Mass given to a massless moving link [kg] (MuJoCo needs > 1e-15). 1e-10 kg against links of
 #: 1-100 kg: its inertial force, ~1e-10 kg x (9.81 + ~10 m/s^2) x ~1 m ~ 2e-9 N, is ~1e-11 of a
-#: peak actuator force of ~1e2 N, three decades below the exact level's 1e-8 (measured on the
-#: TriMule: 2e-14 of peak). Large enough that MuJoCo's mass matrix stays positive definite.
+#: peak actuator force of ~1e2 N, three decades below the exact level's 1e-8 (measured: at most
+#: 5.7e-11 of a channel's peak, on the 3-RPS). Large enough that MuJoCo's mass matrix stays
+#: positive definite.
 MASS_FLOOR_KG = 1e-10
 #: Radius of gyration of the floor [m]: its principal moments are ``mass x (0.1 m)^2``.
 FLOOR_RADIUS_M = 0.1
