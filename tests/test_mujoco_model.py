@@ -190,3 +190,18 @@ def test_soft_answer_is_reported_and_far_from_exact() -> None:
     assert np.max(soft.unactuated_residual) > 100.0  # N or N m, against F_a peaks of ~2 kN
     doc = soft.as_json()
     assert set(doc) == {"solref", "solimp", "F_a_max_rel_to_exact", "max_unactuated_qfrc_inverse"}
+
+
+@pytest.mark.parametrize("spec", ["urdf/trimule/trimule.yaml", "urdf/exechon/exechon.yaml"])
+def test_recorded_residuals_from_mujocos_own_recursions(spec: str) -> None:
+    """The closure velocity (``mj_objectVelocity``) and acceleration (``mj_objectAcceleration``)
+    rows, evaluated by MuJoCo's recursive body motion rather than by the Jacobians the solve
+    used, vanish to the floors of the Pinocchio side (1e-10 m/s, 1e-8 m/s^2 for unit-scale
+    motion); the closure forces mapped by ``mj_applyFT`` balance the tree to 1e-12 of the
+    largest F_a (round-off of sums of ~1e3 N terms)."""
+    description = load_description(REPO / spec)
+    result = solve(description, description_samples(description, samples=9), soft=False)
+    r = result.residuals
+    assert np.max(r["closure_velocity"]) < 1e-10
+    assert np.max(r["site_acceleration"]) < 1e-8
+    assert np.max(r["fext"]) < 1e-12 * np.max(np.abs(result.F_a))

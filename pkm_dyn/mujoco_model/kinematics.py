@@ -165,6 +165,23 @@ class MujocoKinematicsWorkspace:
             out[self.m + row] = self.mm.task_axes_K[row] @ (self.site_jacobian_dot(site)[0] @ v)
         return out
 
+    def velocity_residual(self, xd: np.ndarray) -> float:
+        """max |closure and task velocity row| [m/s, rad/s] at the current qpos, qvel from MuJoCo's
+        recursive body velocities (``mj_objectVelocity`` of the sites), not from K."""
+        res6 = np.zeros(6)
+
+        def velocity(site: int) -> np.ndarray:
+            mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, site, res6, 0)
+            return np.concatenate([res6[3:], res6[:3]])  # (linear; angular), K axes
+
+        rows = []
+        for c in self.mm.closures:
+            diff = velocity(c.site_platform) - velocity(c.site_limb)
+            rows.append(diff if c.type == "weld" else diff[:3])
+        task = np.array([axis @ velocity(site)[:3] for axis, site in zip(self.mm.task_axes_K, self.mm.task_sites)])
+        rows.append(task - xd)
+        return _max_abs(np.concatenate(rows))
+
     # ---- positions -------------------------------------------------------------------------
     def _lsq(self, rhs: np.ndarray) -> np.ndarray:
         U, s, Vt = np.linalg.svd(self.K, full_matrices=False)
@@ -240,7 +257,7 @@ class MujocoKinematicsWorkspace:
         self.set_state(q, v)
         drift = self.drift()
         a = lsq(np.concatenate([-drift[:m], xdd - drift[m:]]))
-        velocity_residual = _max_abs(K @ v - np.concatenate([np.zeros(m), xd]))
+        velocity_residual = self.velocity_residual(xd)
         acceleration_residual = _max_abs(K @ a + drift - np.concatenate([np.zeros(m), xdd]))
         v_scale, a_scale = _max_abs(v), _max_abs(a)
         for what, value, floor in (
