@@ -174,8 +174,10 @@ def run_replay(spec: str | Path, *, step_s: float = DEFAULT_STEP_S, duration_s: 
     plan_h, plan_half = samples.position[::4], samples.position[::2]
 
     start = time.perf_counter()
-    coarse = pin_replay.replay(clm, inverse.q[0], inverse.v[0], grid[::2], F_a[::2])
-    fine = pin_replay.replay(clm, inverse.q[0], inverse.v[0], grid, F_a)
+    coarse = pin_replay.replay(clm, inverse.q[0], inverse.v[0], grid[::2], F_a[::2],
+                               progress=ProgressBar("replay, step h", enabled=show_progress))
+    fine = pin_replay.replay(clm, inverse.q[0], inverse.v[0], grid, F_a,
+                             progress=ProgressBar("replay, step h/2", enabled=show_progress))
     timings["pinocchio_replay_s"] = time.perf_counter() - start
     drift = np.max(np.abs(coarse.task_m - plan_h), axis=1)
     drift_half = float(np.max(np.abs(fine.task_m - plan_half)))

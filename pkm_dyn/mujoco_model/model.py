@@ -219,8 +219,10 @@ def build_mujoco_model(description: Description, *, use_armature: bool = True,
     ``mass_floor_kg``: the mass given to massless moving links (principal moments
     ``mass_floor_kg * FLOOR_RADIUS_M**2``).
 
-    Raises :class:`DescriptionError` when MuJoCo cannot parse or compile the URDF, or when its
-    bodies and joints differ from the description's links and moving joints.
+    Raises :class:`DescriptionError` when MuJoCo cannot parse or compile the URDF, when its
+    bodies and joints differ from the description's links and moving joints, or when the masses,
+    centres of mass or inertias it read differ from the description's
+    (:func:`inertia_mismatches`).
     """
     text = urdf_for_mujoco(description)
     try:
@@ -327,7 +329,7 @@ def build_mujoco_model(description: Description, *, use_armature: bool = True,
                            point_m=np.array(vj.point_m, dtype=float),
                            closure_index=None if limb.closure is None else closure_index[limb.closure])
         for limb in description.limbs for vj in limb.virtual_joints)
-    return MujocoModel(
+    mm = MujocoModel(
         description=description, spec=spec, model=model, joint_qpos=joint_qpos, joint_dof=joint_dof,
         actuated_dof=actuated, selection=selection, closures=tuple(closures), closure_rows=row,
         task_sites=tuple(site(t.frame) for t in description.task_coordinates),
@@ -337,6 +339,11 @@ def build_mujoco_model(description: Description, *, use_armature: bool = True,
         virtual_joints=virtual, floored_bodies=tuple(floored), use_armature=use_armature,
         mass_floor_kg=float(mass_floor_kg),
     )
+    mismatches = inertia_mismatches(mm)
+    if mismatches:
+        raise DescriptionError(src, f"MuJoCo reads mass properties different from the description's: {mismatches[0]}"
+                               + (f" (and {len(mismatches) - 1} more)" if len(mismatches) > 1 else ""))
+    return mm
 
 
 def body_inertia_tensor(model: mujoco.MjModel, body: int) -> tuple[float, np.ndarray, np.ndarray]:

@@ -22,6 +22,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import PkmDynError
+from ..results import Progress
 from .model import ClosedLoopModel, closure_errors, extracted
 
 #: Baumgarte natural frequency w [rad/s]: Kp = w^2, Kd = 2 w (critically damped). 20 rad/s
@@ -71,9 +72,11 @@ def rigid_constraints(clm: ClosedLoopModel) -> list:
     return out
 
 
-def replay(clm: ClosedLoopModel, q0: np.ndarray, v0: np.ndarray, time_s: np.ndarray, F_a: np.ndarray) -> Trajectory:
+def replay(clm: ClosedLoopModel, q0: np.ndarray, v0: np.ndarray, time_s: np.ndarray, F_a: np.ndarray,
+           progress: Progress | None = None) -> Trajectory:
     """Integrate from (q0, v0) at ``time_s[0]`` with RK4, step ``h = 2 (time_s[1] - time_s[0])``,
-    under ``F_a`` [N, N m] given at ``time_s`` (uniform, spacing h/2, an odd count).
+    under ``F_a`` [N, N m] given at ``time_s`` (uniform, spacing h/2, an odd count);
+    ``progress(done, total)`` is called about a hundred times.
 
     Raises :class:`~pkm_dyn.errors.PkmDynError` when the forces are not on such a grid, or when
     the integration blows up (a non-finite acceleration, naming the time).
@@ -106,6 +109,7 @@ def replay(clm: ClosedLoopModel, q0: np.ndarray, v0: np.ndarray, time_s: np.ndar
     Q, V = np.empty((steps + 1, model.nq)), np.empty((steps + 1, model.nv))
     Q[0], V[0] = q0, v0
     q, v = np.array(q0, dtype=float), np.array(v0, dtype=float)
+    every = max(1, steps // 100)
     for s in range(steps):
         k = 2 * s
         a1 = acc(q, v, k)
@@ -118,6 +122,8 @@ def replay(clm: ClosedLoopModel, q0: np.ndarray, v0: np.ndarray, time_s: np.ndar
         q = pin.integrate(model, q, h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4))
         v = v + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
         Q[s + 1], V[s + 1] = q, v
+        if progress is not None and ((s + 1) % every == 0 or s + 1 == steps):
+            progress(s + 1, steps)
     return measure(clm, time_s[::2], Q, V)
 
 
