@@ -27,7 +27,7 @@ def test_trimule_replays_within_the_rk4_bound(nominal) -> None:
     h^5 |x^(5)| / 120, t / h steps) with a safety factor for integrating joints, not task
     coordinates; 6.9e-6 m at the end here, the drift is ~1e-7 m."""
     r = nominal.reference
-    assert nominal.passed and not r.flags
+    assert nominal.passed and not r.flags and not r.warnings
     assert nominal.bound_m == pytest.approx(BOUND_SAFETY * 2.0 * nominal.fifth_derivative * STEP_S**4 / 120.0)
     bound_t = rk4_bound(r.time_s, nominal.fifth_derivative, STEP_S)
     assert np.all(r.task_drift_m <= bound_t + 1e-12)
@@ -44,8 +44,9 @@ def test_one_percent_more_force_drives_it_far_off(nominal) -> None:
     r = perturbed.reference
     assert not perturbed.passed
     assert r.max_task_drift_m > 1e4 * nominal.bound_m  # 0.58 m against 6.9e-6 m
-    assert any("exceeds the RK4 bound" in f for f in r.flags)
+    assert any("exceeds the RK4 bound" in w for w in r.warnings)
     assert any("halving the step" in f for f in r.flags)  # the drift does not shrink with h
+    assert r.observed_order < 1.0
 
 
 def test_cli_replay_report(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -96,3 +97,10 @@ def test_baumgarte_closes_an_open_start() -> None:
     t_end = run.time_s[-1]
     decay = (1.0 + BAUMGARTE_OMEGA * t_end) * np.exp(-BAUMGARTE_OMEGA * t_end)
     assert decay < 1e-2 and run.closure_error[-1] < 3.0 * decay * run.closure_error[0]
+
+
+def test_joints_that_move_no_mass_replay() -> None:
+    """The Exechon's L1_R and L2_R turn massless links (M singular: constraintDynamics would
+    return NaN); with the replay's armature floor it replays at fourth order."""
+    run = run_replay(Path(TRIMULE_SPEC).parent.parent / "exechon" / "exechon.yaml", step_s=0.02, show_progress=False)
+    assert run.passed and run.reference.observed_order > 3.0

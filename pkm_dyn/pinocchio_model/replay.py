@@ -10,6 +10,13 @@ obeys ``c'' + 2 w c' + w^2 c = 0`` and stays at the integration error's size). P
 settings :data:`PROXIMAL_ACCURACY`, :data:`PROXIMAL_MU` (a regularisation that redundant closures
 need; the proximal iterations remove its bias to the accuracy), :data:`PROXIMAL_ITERATIONS`.
 
+``constraintDynamics`` factors the joint-space inertia M, which must then be positive definite:
+a joint that moves no mass (the Exechon's L1_R and L2_R turn massless links whose motion only the
+closures fix) leaves M singular and the solve returns NaN. Such joints (``M_ii`` below
+:data:`ARMATURE_FLOOR` at the start) get that armature for the replay only: 1e-9 kg m^2 against
+link inertias of 1e-3 to 10 kg m^2, on motions the closures prescribe, changes the forces the
+motion needs by ~1e-9 x the joint acceleration, far below the drift the replay measures.
+
 Integrator: classical fourth-order Runge-Kutta with a fixed step h (order 4: global error
 ``O(h^4)``), on (q, v) with ``pin.integrate`` for the position updates. Its stages need F_a at
 t, t + h/2 and t + h, so the forces are given at a spacing of h/2 (no interpolation error).
@@ -35,6 +42,8 @@ PROXIMAL_MU = 1e-8
 PROXIMAL_ITERATIONS = 50
 #: The integrator's order (RK4).
 ORDER = 4
+#: Armature [kg m^2 or kg] given, for the replay only, to joints that move no mass (see above).
+ARMATURE_FLOOR = 1e-9
 
 
 @dataclass(frozen=True)
@@ -87,7 +96,12 @@ def replay(clm: ClosedLoopModel, q0: np.ndarray, v0: np.ndarray, time_s: np.ndar
         raise PkmDynError("replay: the actuator forces must be given on a uniform grid of spacing h/2 with an odd count")
     half = float(time_s[1] - time_s[0])
     h = 2.0 * half
-    model = clm.model
+    model = pin.Model(clm.model)  # a copy: the armature floor below is the replay's alone
+    M = pin.crba(model, model.createData(), np.asarray(q0, dtype=float))
+    floored = np.diag(M) < ARMATURE_FLOOR
+    armature = np.array(model.armature, dtype=float)
+    armature[floored] = np.maximum(armature[floored], ARMATURE_FLOOR)
+    model.armature = armature
     data = model.createData()
     cms = pin.StdVec_RigidConstraintModel()
     for cm in rigid_constraints(clm):
