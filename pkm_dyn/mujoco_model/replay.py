@@ -7,6 +7,13 @@ soft equality constraints (solref, solimp of :mod:`.model`, or ``solref`` given 
 constraint force arises from a small violation of the closure, so MuJoCo's replay drifts by
 that violation whatever the step, and its drift is not expected to shrink with the integrator's
 order. That is reported, not hidden: it is what a MuJoCo simulation of the computed F_a does.
+
+Known failure: the Exechon's welds close at links that carry only the mass floor. MuJoCo scales
+each constraint row's softness with the inverse inertia at ``qpos0`` of the bodies it acts on
+(``body_invweight0``, ~3e11 for such a link): the welds' moment rows then carry almost nothing
+and the replay falls apart (closures open by metres within the 2 s). Giving those bodies their
+parent's ``body_invweight0`` makes the rows carry moment but does not make the replay hold;
+not resolved here (the Pinocchio replay, exact constraints, is unaffected).
 """
 from __future__ import annotations
 
