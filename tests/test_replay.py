@@ -104,3 +104,11 @@ def test_joints_that_move_no_mass_replay() -> None:
     return NaN); with the replay's armature floor it replays at fourth order."""
     run = run_replay(Path(TRIMULE_SPEC).parent.parent / "exechon" / "exechon.yaml", step_s=0.02, show_progress=False)
     assert run.passed and run.reference.observed_order > 3.0
+
+
+def test_loaded_trimule_replays_under_its_process_wrench() -> None:
+    """The drilling TriMule: payload in the model, the 1 kN process wrench applied at every RK4
+    stage; without the wrench the forces would not reproduce the motion (flagged)."""
+    spec = Path(TRIMULE_SPEC).parent / "trimule_loaded.yaml"
+    run = run_replay(spec, step_s=0.02, show_progress=False)
+    assert run.passed and run.reference.observed_order > 3.0

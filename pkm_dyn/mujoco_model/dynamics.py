@@ -1,8 +1,9 @@
 r"""Inverse dynamics of one closed-loop sample by MuJoCo's rigid-body engine.
 
-1. ``tau = M a + c`` [N, N m]: ``M`` from ``mj_fullM`` (the joint-space inertia ``qM``,
-   armature included), ``c = qfrc_bias`` from ``mj_rne`` without acceleration (Coriolis,
-   centrifugal and gravity terms of the tree).
+1. ``tau = M a + c - J_tool^T w`` [N, N m]: ``M`` from ``mj_fullM`` (the joint-space inertia
+   ``qM``, armature and payload included), ``c = qfrc_bias`` from ``mj_rne`` without
+   acceleration (Coriolis, centrifugal and gravity terms of the tree), and the process wrench w
+   the environment applies on the platform at the tool frame, mapped by ``mj_applyFT``.
 2. ``[S  J^T] [F_a; lambda] = tau`` with the closure Jacobian J of :mod:`.kinematics`, solved
    through the SVD of ``D = [S J^T]`` (minimum-norm lambda where the closures are redundant, as
    on the Pinocchio side). ``lambda_c`` is the force [N] (weld: then the moment [N m]) the limb
@@ -11,7 +12,8 @@ r"""Inverse dynamics of one closed-loop sample by MuJoCo's rigid-body engine.
    subtree of the body attached by the platform's moving joint): ``mj_rnePostConstraint`` with
    ``qacc = a`` and no applied or constraint forces gives ``cfrc_int`` of that body, the wrench
    its parent would have to apply for the subtree's motion against gravity alone; the closures
-   apply part of it, so the tree limb applies ``cfrc_int - sum_c (closure wrench)``.
+   and the process wrench apply part of it, so the tree limb applies
+   ``cfrc_int - sum_c (closure wrench) - (process wrench)``.
 4. ``F_c,k = wrench_A . twist_A(k)``: the wrench the virtual joint's limb applies on the
    platform (tree limb: step 3; closure limb: its closure force) about A in K, dotted with the
    virtual joint's unit twist ``((r - A) x s; s)`` (revolute) or ``(s; 0)`` (prismatic), the
@@ -106,8 +108,32 @@ class MujocoDynamicsWorkspace:
                 T[:3, k] = s
         return T
 
+    def process_wrench_K(self, wrench: np.ndarray | None) -> tuple[np.ndarray, np.ndarray] | None:
+        """(wrench (force; moment) in K axes about the tool origin [N, N m], tool origin in K [m])
+        at the current kinematics, or None without a process wrench."""
+        process = self.mm.description.loads.process_wrench
+        if process is None or wrench is None or self.mm.process_site is None:
+            return None
+        force, moment = np.array(wrench[:3], dtype=float), np.array(wrench[3:], dtype=float)
+        if process.expressed_in == "tool":
+            R = self.data.site_xmat[self.mm.process_site].reshape(3, 3)
+            force, moment = R @ force, R @ moment
+        return np.concatenate([force, moment]), np.array(self.data.site_xpos[self.mm.process_site])
+
+    def process_qfrc(self, wrench_K: tuple[np.ndarray, np.ndarray] | None) -> np.ndarray:
+        """Generalized force [N, N m] of the process wrench on the platform (``mj_applyFT``)."""
+        qfrc = np.zeros(self.nv)
+        if wrench_K is not None:
+            w, point = wrench_K
+            body = int(self.model.site_bodyid[self.mm.process_site])
+            mujoco.mj_applyFT(self.model, self.data, w[:3].copy(), w[3:].copy(), point, body, qfrc)
+        return qfrc
+
     def solve(self, qpos: np.ndarray, qvel: np.ndarray, qacc: np.ndarray, J: np.ndarray, sample: int,
-              time_s: float) -> MujocoForces:
+              time_s: float, process_wrench: np.ndarray | None = None) -> MujocoForces:
+        """Forces at (qpos, qvel, qacc) with closure Jacobian J; ``process_wrench``: the
+        description's process wrench at this sample, (f; m) in its ``expressed_in`` axes about the
+        tool origin [N, N m]."""
         model, d, f, nv = self.model, self.data, self.f, self.nv
         d.qpos[:], d.qvel[:], d.qacc[:] = qpos, qvel, qacc
         d.xfrc_applied[:] = 0.0
@@ -118,7 +144,8 @@ class MujocoDynamicsWorkspace:
         mujoco.mj_fullM(model, d, self.M)
         bias = np.zeros(nv)
         mujoco.mj_rne(model, d, 0, bias)
-        tau = self.M @ qacc + bias
+        process = self.process_wrench_K(process_wrench)
+        tau = self.M @ qacc + bias - self.process_qfrc(process)
 
         D = self.D
         D[:, f:] = J.T
@@ -153,6 +180,9 @@ class MujocoDynamicsWorkspace:
         inertial = np.concatenate([force, moment_c + _cross(c_K - A_K) @ force])
         closure_w = closure_wrenches_A_K(self.mm, d, lam, A_K)
         wrench_tree = inertial - closure_w.sum(axis=0)
+        if process is not None:
+            w, point = process
+            wrench_tree -= np.concatenate([w[:3], w[3:] + _cross(point - A_K) @ w[:3]])
 
         # classical accelerations of the closure sites from MuJoCo's recursive accelerations
         # (cacc starts at -gravity: add gravity back)

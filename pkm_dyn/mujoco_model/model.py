@@ -31,6 +31,9 @@ Then, through ``MjSpec`` (MuJoCo's model-editing API):
   closure, ``weld`` for a ``weld`` closure; site 1 is on the platform side (frame2), site 2 on
   the limb side (frame1), so that MuJoCo's constraint force is the force the limb applies on the
   platform (MuJoCo applies ``+efc_force`` on object 1);
+* a sidecar **payload** becomes a jointless child body ``pkm_payload`` of its frame's body, with
+  the payload's mass, centre of mass and inertia (MuJoCo's own inertial machinery carries it);
+  the **process wrench** is applied by :mod:`.dynamics` at a site on its tool frame;
 * every actuated joint gets a ``motor`` actuator (gear 1, unlimited control): ``ctrl`` is F_a
   [N or N m];
 * options: gravity from the sidecar; contacts, joint-limit and friction-loss constraints
@@ -93,6 +96,7 @@ SOLREF = (0.02, 1.0)
 SOLIMP = (0.9, 0.95, 0.001, 0.5, 2.0)
 
 SITE_PREFIX = "pkm_"
+PAYLOAD_BODY = "pkm_payload"
 
 
 @dataclass(frozen=True, eq=False)
@@ -143,7 +147,8 @@ class MujocoModel:
         closures: one :class:`MujocoClosure` per sidecar closure; ``closure_rows`` = m.
         task_sites, task_axes_K: site of each task coordinate and its axis in K, shape (f, 3).
         reference_site: the site at A; ``platform_body``: the body attached by the platform's
-            moving joint (its subtree is the platform assembly).
+            moving joint (its subtree is the platform assembly, the payload included).
+        process_site: the site at the process wrench's tool frame (None without one).
         virtual_joints: one :class:`MujocoVirtualJoint` per F_c entry.
         floored_bodies: links that received the mass floor.
         use_armature: whether the sidecar's armature was applied.
@@ -162,6 +167,7 @@ class MujocoModel:
     task_axes_K: np.ndarray
     reference_site: int
     platform_body: int
+    process_site: int | None
     virtual_joints: tuple[MujocoVirtualJoint, ...]
     floored_bodies: tuple[str, ...]
     use_armature: bool
@@ -269,6 +275,17 @@ def build_mujoco_model(description: Description, *, use_armature: bool = True,
     frames |= {c.frame1 for c in description.closures.values()} | {c.frame2 for c in description.closures.values()}
     frames |= {t.frame for t in description.task_coordinates}
     frames |= {vj.link for _, vj in description.virtual_joints}
+    loads = description.loads
+    if loads.process_wrench is not None:
+        frames.add(loads.process_wrench.frame)
+    if loads.payload is not None:
+        payload = loads.payload
+        body = bodies[payload.frame].add_body(name=PAYLOAD_BODY, pos=np.zeros(3), quat=np.array([1.0, 0.0, 0.0, 0.0]))
+        I = np.asarray(payload.inertia_com_kg_m2, dtype=float)
+        body.explicitinertial = True
+        body.mass = float(payload.mass_kg)
+        body.ipos = np.array(payload.com_m, dtype=float)
+        body.fullinertia = np.array([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]])
     for frame in sorted(frames):
         bodies[frame].add_site(name=SITE_PREFIX + frame, pos=np.zeros(3), quat=np.array([1.0, 0.0, 0.0, 0.0]))
     for closure in description.closures.values():
@@ -336,6 +353,7 @@ def build_mujoco_model(description: Description, *, use_armature: bool = True,
         task_axes_K=np.array([t.axis_K for t in description.task_coordinates], dtype=float).reshape(-1, 3),
         reference_site=site(description.reference_frame),
         platform_body=body(description.body_of(description.platform_link)),
+        process_site=None if loads.process_wrench is None else site(loads.process_wrench.frame),
         virtual_joints=virtual, floored_bodies=tuple(floored), use_armature=use_armature,
         mass_floor_kg=float(mass_floor_kg),
     )
@@ -366,6 +384,14 @@ def inertia_mismatches(mm: MujocoModel, rtol: float = 1e-12) -> list[str]:
     """
     lines = []
     model = mm.model
+    payload = mm.description.loads.payload
+    if payload is not None:
+        bid = int(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, PAYLOAD_BODY))
+        mass, com, inertia = body_inertia_tensor(model, bid)
+        scale = max(float(np.max(np.abs(np.linalg.eigvalsh(payload.inertia_com_kg_m2)))), 1e-300)
+        if (abs(mass - payload.mass_kg) > rtol * payload.mass_kg or np.max(np.abs(com - payload.com_m)) > rtol
+                or np.max(np.abs(inertia - payload.inertia_com_kg_m2)) > rtol * scale):
+            lines.append(f"payload on {payload.frame}: MuJoCo's mass properties differ from the sidecar's")
     for name, link in mm.description.links.items():
         bid = int(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name))
         mass, com, inertia = body_inertia_tensor(model, bid)

@@ -74,9 +74,25 @@ def replay(description, first: TaskSamples, time_s: np.ndarray, F_a: np.ndarray,
         residual = kin.closure_residual()
         gaps[k] = float(np.max(np.abs(residual))) if residual.size else 0.0
 
+    process = description.loads.process_wrench
+    wrenches = process.sample(time_s) if process is not None else None
     record(0)
     for s in range(steps):
         data.ctrl[:] = F_a[2 * s + 1]
+        if wrenches is not None:
+            # the process wrench at the step midpoint, held over the step: xfrc_applied acts at the
+            # body's centre of mass (force; torque), K axes
+            site = mm.process_site
+            body = int(model.site_bodyid[site])
+            mujoco.mj_kinematics(model, data)
+            force, moment = wrenches[2 * s + 1][:3].copy(), wrenches[2 * s + 1][3:].copy()
+            if process.expressed_in == "tool":
+                R = data.site_xmat[site].reshape(3, 3)
+                force, moment = R @ force, R @ moment
+            lever = data.site_xpos[site] - data.xipos[body]
+            data.xfrc_applied[:] = 0.0
+            data.xfrc_applied[body, :3] = force
+            data.xfrc_applied[body, 3:] = moment + np.cross(lever, force)
         mujoco.mj_step(model, data)
         if not np.all(np.isfinite(data.qacc)):
             raise PkmDynError(f"replay (MuJoCo): non-finite acceleration at t = {time_s[2 * s]:.6g} s")

@@ -110,6 +110,8 @@ def solve_model(mm: MujocoModel, samples: TaskSamples, *, progress: Progress | N
     unactuated = np.setdiff1d(np.arange(nv), mm.actuated_dof)
     res = {k: np.empty(n) for k in ("closure_position", "closure_velocity", "closure_acceleration", "kkt", "fext",
                                     "site_acceleration", "condition_kinematics", "condition_dynamics")}
+    process = description.loads.process_wrench
+    process_samples = process.sample(samples.time_s) if process is not None else None
     q_from = home_qpos(mm, kin)
     kin.set_state(q_from)
     x_from = kin.task_values()
@@ -123,7 +125,8 @@ def solve_model(mm: MujocoModel, samples: TaskSamples, *, progress: Progress | N
             q_from, x_from = Q[k - 1], x[k - 1]
             q_guess = Q[k - 1] + V[k - 1] * dt + 0.5 * Acc[k - 1] * dt * dt
         ks = kin.solve(q_guess, x[k], xd[k], xdd[k], k, time_k, q_from=q_from, x_from=x_from)
-        fs = dyn.solve(ks.qpos, ks.qvel, ks.qacc, ks.J, k, time_k)
+        process_k = None if process_samples is None else process_samples[k]
+        fs = dyn.solve(ks.qpos, ks.qvel, ks.qacc, ks.J, k, time_k, process_wrench=process_k)
         Q[k], V[k], Acc[k] = ks.qpos, ks.qvel, ks.qacc
         F_a[k], F_c[k], lam[k] = fs.F_a, fs.F_c, fs.lambda_
         res["closure_position"][k] = ks.position_residual
@@ -135,8 +138,11 @@ def solve_model(mm: MujocoModel, samples: TaskSamples, *, progress: Progress | N
         if soft_data is not None:
             soft_data.qpos[:], soft_data.qvel[:], soft_data.qacc[:] = ks.qpos, ks.qvel, ks.qacc
             mujoco.mj_inverse(mm.model, soft_data)
-            soft_F_a[k] = soft_data.qfrc_inverse[mm.actuated_dof]
-            soft_res[k] = float(np.max(np.abs(soft_data.qfrc_inverse[unactuated]))) if unactuated.size else 0.0
+            # qfrc_inverse is the net external generalized force; the process wrench's share
+            # (at the same state, dyn's data) is not the actuators'
+            needed = soft_data.qfrc_inverse - dyn.process_qfrc(dyn.process_wrench_K(process_k))
+            soft_F_a[k] = needed[mm.actuated_dof]
+            soft_res[k] = float(np.max(np.abs(needed[unactuated]))) if unactuated.size else 0.0
         if progress is not None and ((k + 1) % step == 0 or k + 1 == n):
             progress(k + 1, n)
     forces = ForceSeries(

@@ -81,11 +81,24 @@ def rigid_constraints(clm: ClosedLoopModel) -> list:
     return out
 
 
+def _process_tau(model: pin.Model, data: pin.Data, q: np.ndarray, frame_id: int, tool_axes: bool,
+                 wrench: np.ndarray) -> np.ndarray:
+    """Generalized force [N, N m] of the process wrench (f; m) the environment applies on the
+    platform at the tool frame's origin (components in K, or in the tool axes)."""
+    J = pin.computeFrameJacobian(model, data, q, frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+    force, moment = wrench[:3], wrench[3:]
+    if tool_axes:
+        R = data.oMf[frame_id].rotation
+        force, moment = R @ force, R @ moment
+    return J.T @ np.concatenate([force, moment])
+
+
 def replay(clm: ClosedLoopModel, q0: np.ndarray, v0: np.ndarray, time_s: np.ndarray, F_a: np.ndarray,
            progress: Progress | None = None) -> Trajectory:
     """Integrate from (q0, v0) at ``time_s[0]`` with RK4, step ``h = 2 (time_s[1] - time_s[0])``,
     under ``F_a`` [N, N m] given at ``time_s`` (uniform, spacing h/2, an odd count);
-    ``progress(done, total)`` is called about a hundred times.
+    ``progress(done, total)`` is called about a hundred times. The description's payload is in
+    the model's inertia; its process wrench, sampled at ``time_s``, is applied at every stage.
 
     Raises :class:`~pkm_dyn.errors.PkmDynError` when the forces are not on such a grid, or when
     the integration blows up (a non-finite acceleration, naming the time).
@@ -112,9 +125,16 @@ def replay(clm: ClosedLoopModel, q0: np.ndarray, v0: np.ndarray, time_s: np.ndar
     pin.initConstraintDynamics(model, data, cms, cds)
     settings = pin.ProximalSettings(PROXIMAL_ACCURACY, PROXIMAL_MU, PROXIMAL_ITERATIONS)
     tau = F_a @ clm.selection.T  # (n, nv)
+    process = clm.description.loads.process_wrench
+    wrenches = process.sample(time_s) if process is not None else None
+    tool = int(model.getFrameId(process.frame, pin.FrameType.BODY)) if process is not None else -1
+    tool_data = model.createData()
 
     def acc(q: np.ndarray, v: np.ndarray, k: int) -> np.ndarray:
-        a = pin.constraintDynamics(model, data, q, v, tau[k], cms, cds, settings)
+        total = tau[k]
+        if wrenches is not None:
+            total = total + _process_tau(model, tool_data, q, tool, process.expressed_in == "tool", wrenches[k])
+        a = pin.constraintDynamics(model, data, q, v, total, cms, cds, settings)
         if not np.all(np.isfinite(a)):
             raise PkmDynError(f"replay: non-finite acceleration at t = {time_s[k]:.6g} s (the integration blew up)")
         return np.array(a)
