@@ -42,6 +42,8 @@ NEWTON_MAX_STEP = 0.2
 QUICK_ITERATIONS = 6
 #: Continuation depth: up to 2**MAX_BISECTIONS task sub-steps from the previous sample.
 MAX_BISECTIONS = 6
+#: A Newton residual this large [m, rad] means the iteration left the mechanism: stop.
+NEWTON_DIVERGENCE = 1e3
 #: Condition number of K past which a pose is singular (the bound of the other two engines).
 CONDITION_NUMBER_BOUND = 1e8
 #: Residual floors every sample must meet (as on the Pinocchio side): closure and task position
@@ -200,7 +202,7 @@ class MujocoKinematicsWorkspace:
                 phi = np.concatenate([phi, self.task_values() - x])
             residual = _max_abs(phi)
             self.fill_K()
-            if residual < NEWTON_TOLERANCE or not residual < 1e3 or iteration == NEWTON_MAX_ITERATIONS:
+            if residual < NEWTON_TOLERANCE or not residual < NEWTON_DIVERGENCE or iteration == NEWTON_MAX_ITERATIONS:
                 return q, iteration, residual
             if x is None:
                 U, s, Vt = np.linalg.svd(self.K[: self.m], full_matrices=False)

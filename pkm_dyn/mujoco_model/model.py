@@ -210,13 +210,6 @@ def urdf_for_mujoco(description: Description) -> str:
     return ET.tostring(root, encoding="unicode")
 
 
-def _find(spec_items, name: str):
-    for item in spec_items:
-        if item.name == name:
-            return item
-    return None
-
-
 def build_mujoco_model(description: Description, *, use_armature: bool = True,
                        mass_floor_kg: float = MASS_FLOOR_KG, solref: tuple[float, float] = SOLREF,
                        solimp: tuple[float, ...] = SOLIMP) -> MujocoModel:
