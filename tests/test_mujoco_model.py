@@ -72,8 +72,9 @@ def test_compiler_block_in_memory_only(trimule_copy: Path) -> None:
 
 
 def test_massive_root_link_gets_no_free_joint(trimule_copy: Path) -> None:
-    """MuJoCo's URDF parser gives a root link with mass a free joint; the description's base is
-    fixed, so the model must not have one."""
+    """MuJoCo's URDF parser can give a root link with mass a free joint (its source does unless
+    the URDF is read as static; mujoco 4.0.1's from_string does not, so this guards the model
+    against a parser that does); the description's base is fixed, so the model has none."""
     urdf = trimule_copy / "trimule.urdf"
     text = urdf.read_text()
     text = text.replace('<link name="base"/>', '<link name="base"><inertial><origin xyz="0 0 0" rpy="0 0 0"/>'

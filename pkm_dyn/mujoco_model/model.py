@@ -44,8 +44,9 @@ Then, through ``MjSpec`` (MuJoCo's model-editing API):
 What MuJoCo's URDF parser does differently from a plain reading of the URDF (and how it is
 undone here, so that all three engines see the same mechanism):
 
-* a root link with nonzero mass gets a free joint (the parser assumes a floating robot): the
-  base of a description is fixed to the ground, so that joint is deleted;
+* the parser can give a root link with nonzero mass a free joint (a floating robot; its source
+  does so unless the URDF is read as a static body, which ``MjSpec.from_string`` of mujoco 4.0.1
+  does): the base of a description is fixed to the ground, so any free joint is deleted;
 * ``<dynamics damping friction>`` become joint damping and friction loss, and ``<limit
   effort>`` a joint actuator-force clamp (``actfrcrange``): the description (and the other two
   engines) ignore them, so they are zeroed / unclamped here;
