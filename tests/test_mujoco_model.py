@@ -180,17 +180,21 @@ def test_power_balance() -> None:
 
 
 def test_soft_answer_is_reported_and_far_from_exact() -> None:
-    """mj_inverse at an exactly closed state: the soft constraints, not violated, carry almost
-    none of the load, so MuJoCo's actuated qfrc_inverse is far from F_a and the unactuated
-    joints are asked for forces. Reported so that nobody trusts it as the inverse dynamics."""
+    """mj_inverse at an exactly closed, consistent state: J a equals MuJoCo's reference
+    acceleration -Jdot v (with J v = 0, r = 0), so the equality constraints carry no force
+    (round-off against ~2 kN closure forces: this also checks our accelerations against MuJoCo's
+    Jdot v), MuJoCo's actuated qfrc_inverse is far from F_a and the unactuated joints are asked
+    for forces. Reported so that nobody trusts it as the inverse dynamics."""
     _, samples = _trimule_samples(5)
     result = solve(load_description(REPO / "urdf/trimule/trimule.yaml"), samples)
     soft = result.soft
     assert soft is not None and soft.solref == (0.02, 1.0)
+    assert soft.max_exact_lambda > 1e3 and soft.max_constraint_force < 1e-9 * soft.max_exact_lambda
     assert np.all(soft.max_rel > 0.1)
     assert np.max(soft.unactuated_residual) > 100.0  # N or N m, against F_a peaks of ~2 kN
     doc = soft.as_json()
-    assert set(doc) == {"solref", "solimp", "F_a_max_rel_to_exact", "max_unactuated_qfrc_inverse"}
+    assert set(doc) == {"solref", "solimp", "F_a_max_rel_to_exact", "max_unactuated_qfrc_inverse",
+                        "max_constraint_force", "max_exact_lambda"}
 
 
 @pytest.mark.parametrize("spec", ["urdf/trimule/trimule.yaml", "urdf/exechon/exechon.yaml"])

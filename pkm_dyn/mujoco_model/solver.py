@@ -3,11 +3,15 @@ r"""Solve a description along a task trajectory with MuJoCo: the exact answer (t
 
 The soft answer is what a MuJoCo user would get from ``mj_inverse``: with the same q, v and a,
 MuJoCo's constraint solver computes the equality-constraint forces from its soft model (solref,
-solimp of :mod:`.model`: a spring-damper reference acceleration and an impedance), not from the
-requirement ``M a + c = S F_a + J^T lambda``; ``qfrc_inverse`` then holds the generalized force
-the joints would need. Its actuated entries are MuJoCo's F_a; its unactuated entries, which
-must be zero for the actuators alone to produce the motion, measure how far the soft answer is
-from a consistent one. Neither is compared at the exact level: they are reported.
+solimp of :mod:`.model`), ``efc_force = -D (J a - a_ref)`` with the reference acceleration
+``a_ref = -Jdot v - b J v - k r``, not from the requirement ``M a + c = S F_a + J^T lambda``;
+``qfrc_inverse`` then holds the generalized force the joints would need. On an exactly closed,
+consistent motion (``r = 0``, ``J v = 0``, ``J a = -Jdot v``) the deviation ``J a - a_ref``
+vanishes, so the closures carry no force whatever solref and solimp are, and ``qfrc_inverse``
+is the tree's ``M a + c``. Its actuated entries are MuJoCo's F_a; its unactuated entries, which
+must be zero for the actuators alone to produce the motion, carry the loads the closures should
+have. Neither is compared at the exact level: they are reported (``max_constraint_force`` shows
+the closures' share).
 """
 from __future__ import annotations
 
@@ -36,6 +40,9 @@ class SoftAnswer:
             [N, N m] (zero for a consistent answer).
         solref, solimp: the equality constraints' soft parameters.
         max_rel: max |F_a soft - F_a exact| / peak |F_a exact| per actuator, (f,) [-].
+        max_constraint_force: max |efc_force| of the equality rows over the samples [N, N m or
+            MuJoCo's weld-moment units], against ``max_exact_lambda``, max |lambda| of the exact
+            solve [N, N m].
     """
 
     F_a: np.ndarray
@@ -43,9 +50,12 @@ class SoftAnswer:
     solref: tuple[float, ...]
     solimp: tuple[float, ...]
     max_rel: np.ndarray
+    max_constraint_force: float
+    max_exact_lambda: float
 
     def as_json(self) -> dict:
         return {"solref": list(self.solref), "solimp": list(self.solimp),
+                "max_constraint_force": self.max_constraint_force, "max_exact_lambda": self.max_exact_lambda,
                 "F_a_max_rel_to_exact": [float(v) for v in self.max_rel],
                 "max_unactuated_qfrc_inverse": float(np.max(self.unactuated_residual)) if self.unactuated_residual.size else 0.0}
 
@@ -107,6 +117,7 @@ def solve_model(mm: MujocoModel, samples: TaskSamples, *, progress: Progress | N
     Q, V, Acc = np.empty((n, nv)), np.empty((n, nv)), np.empty((n, nv))
     F_a, F_c, lam = np.empty((n, f)), np.empty((n, len(mm.virtual_joints))), np.empty((n, m))
     soft_F_a, soft_res = np.empty((n, f)), np.empty(n)
+    soft_efc = 0.0
     unactuated = np.setdiff1d(np.arange(nv), mm.actuated_dof)
     res = {k: np.empty(n) for k in ("closure_position", "closure_velocity", "closure_acceleration", "kkt", "fext",
                                     "site_acceleration", "condition_kinematics", "condition_dynamics")}
@@ -142,6 +153,8 @@ def solve_model(mm: MujocoModel, samples: TaskSamples, *, progress: Progress | N
             # (at the same state, dyn's data) is not the actuators'
             needed = soft_data.qfrc_inverse - dyn.process_qfrc(dyn.process_wrench_K(process_k))
             soft_F_a[k] = needed[mm.actuated_dof]
+            if soft_data.nefc:
+                soft_efc = max(soft_efc, float(np.max(np.abs(soft_data.efc_force[: soft_data.nefc]))))
             soft_res[k] = float(np.max(np.abs(needed[unactuated]))) if unactuated.size else 0.0
         if progress is not None and ((k + 1) % step == 0 or k + 1 == n):
             progress(k + 1, n)
@@ -155,7 +168,9 @@ def solve_model(mm: MujocoModel, samples: TaskSamples, *, progress: Progress | N
         peak = np.maximum(np.max(np.abs(F_a), axis=0), np.finfo(float).tiny) if n else np.ones(f)
         soft_answer = SoftAnswer(F_a=soft_F_a, unactuated_residual=soft_res, solref=tuple(float(v) for v in (mm.model.eq_solref[0] if mm.model.neq else SOLREF)),
                                  solimp=tuple(float(v) for v in (mm.model.eq_solimp[0] if mm.model.neq else SOLIMP)),
-                                 max_rel=np.max(np.abs(soft_F_a - F_a), axis=0) / peak if n else np.zeros(f))
+                                 max_rel=np.max(np.abs(soft_F_a - F_a), axis=0) / peak if n else np.zeros(f),
+                                 max_constraint_force=soft_efc,
+                                 max_exact_lambda=float(np.max(np.abs(lam))) if lam.size else 0.0)
     names = tuple(description.joint_order)
     order = sorted(names, key=lambda j: mm.joint_dof[j])
     return MujocoResult(forces=forces, joint_names=tuple(order), qpos=Q, qvel=V, qacc=Acc, lambda_=lam, residuals=res,
