@@ -130,8 +130,9 @@ def format_pairs(run) -> str:
         blocks.append(
             f"\nMuJoCo's native soft constraints (mj_inverse, solref {soft.solref}, "
             f"solimp {soft.solimp}): F_a off the exact answer by up to {worst:.3g} of peak, "
-            f"and {max(soft.unactuated_residual) if soft.unactuated_residual.size else 0.0:.3g} N or N m demanded of "
-            "unactuated joints (reported, not compared)")
+            f"{max(soft.unactuated_residual) if soft.unactuated_residual.size else 0.0:.3g} N or N m demanded of "
+            f"unactuated joints; its closures carry at most {soft.max_constraint_force:.2g} (exact: "
+            f"{soft.max_exact_lambda:.4g} N) because its reference acceleration is met exactly (reported, not compared)")
     return "\n".join(blocks)
 
 
