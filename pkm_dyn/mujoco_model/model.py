@@ -1,7 +1,8 @@
 r"""The MuJoCo model of a description: MuJoCo's own URDF parser plus ``MjSpec`` closures.
 
 The description's URDF is read by MuJoCo's URDF parser (not by pkm-dyn's loader), from a copy
-held in memory: the user's file is never edited. The copy differs from the file in three ways:
+held in memory of the text the loader read (a xacro file's compiled output): the user's file is
+never edited. The copy differs from the file in three ways:
 
 * a ``<mujoco><compiler .../></mujoco>`` block is put first inside ``<robot>`` (any ``<mujoco>``
   block the file has is dropped from the copy): ``fusestatic="false"`` (every URDF link stays a
@@ -197,8 +198,13 @@ def urdf_for_mujoco(description: Description) -> str:
     """The in-memory URDF text MuJoCo parses: the file's, with the compiler block first and no
     ``<visual>``/``<collision>``/``<mujoco>`` elements (see the module docstring)."""
     try:
-        root = ET.parse(description.urdf_path).getroot()
-    except (OSError, ET.ParseError) as err:
+        # the text the description's reader parsed (a xacro file's compiled output), as the
+        # Pinocchio model does: never a file re-read after loading
+        if description.urdf_text:
+            root = ET.fromstring(description.urdf_text)
+        else:
+            root = ET.parse(description.urdf_path).getroot()
+    except (OSError, ET.ParseError, ValueError) as err:
         raise DescriptionError(description.urdf_path, f"MuJoCo's copy of the URDF cannot be read: {err}") from err
     for old in root.findall("mujoco"):
         root.remove(old)
