@@ -210,3 +210,15 @@ def test_recorded_residuals_from_mujocos_own_recursions(spec: str) -> None:
     assert np.max(r["closure_velocity"]) < 1e-10
     assert np.max(r["site_acceleration"]) < 1e-8
     assert np.max(r["fext"]) < 1e-12 * np.max(np.abs(result.F_a))
+
+
+def test_mujoco_reads_the_compiled_xacro_text(trimule_copy: Path) -> None:
+    """A sidecar naming a xacro file: MuJoCo parses the description's compiled text (a xacro file
+    is not a URDF), and the masses match."""
+    from .test_xacro import _trimule_xacro
+
+    _trimule_xacro(trimule_copy)
+    sidecar = trimule_copy / "trimule_xacro.yaml"
+    sidecar.write_text((trimule_copy / "trimule.yaml").read_text().replace("urdf: trimule.urdf", "urdf: trimule.urdf.xacro"))
+    mm = build_mujoco_model(load_description(sidecar))
+    assert mm.model.nv == 12 and inertia_mismatches(mm) == []
