@@ -69,6 +69,7 @@ def test_cli_replay_report(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -
 
 
 @pytest.mark.parametrize("args, message", [(["--step", "0"], "--step"), (["--step", "nan"], "--step"),
+                                           (["--step", "5"], "fewer than 2 steps"), (["--perturb", "nan"], "--perturb"),
                                            (["--engines", "bullet"], "unknown engine")])
 def test_cli_replay_bad_options_are_one_line(args: list[str], message: str, tmp_path: Path,
                                              capsys: pytest.CaptureFixture[str]) -> None:

@@ -166,7 +166,9 @@ def run_replay(spec: str | Path, *, step_s: float = DEFAULT_STEP_S, duration_s: 
     description = load_description(spec)
     trajectory = description_trajectory(description, duration_s=duration_s)
     T = float(trajectory.duration_s)
-    steps = max(1, int(round(T / step_s)))
+    steps = int(round(T / step_s))
+    if steps < 2:
+        raise PkmDynError(f"--step {step_s:g} s leaves fewer than 2 steps over the {T:g} s trajectory")
     h = T / steps  # an integer number of steps covers the trajectory
     grid = np.linspace(0.0, T, 4 * steps + 1)  # spacing h/4: the stages of RK4 at h/2
     samples = trajectory.evaluate(grid)
