@@ -71,6 +71,10 @@ def test_report_has_every_pair(tmp_path: Path, capsys: pytest.CaptureFixture[str
     header = (tmp_path / "timeseries.csv").read_text().splitlines()[0]
     assert "mujoco F_a1 L1_P [N]" in header
     assert (tmp_path / "mujoco_soft.png").read_bytes()[:4] == b"\x89PNG"
+    record = (tmp_path / "mujoco_model.csv").read_text().splitlines()
+    assert len(record) == 6  # header and five samples
+    for column in ("F_a1 L1_P [N]", "qpos L1_P [m]", "qacc R1 [rad/s^2]", "lambda S1.fx [N]", "soft F_a1 L1_P [N]"):
+        assert column in record[0].split(","), column
 
 
 def test_fig3_overlays_three_engines() -> None:

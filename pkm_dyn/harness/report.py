@@ -8,7 +8,9 @@ headers), ``fig3_forces.png``, ``residuals.png``, ``reaction_residuals.png`` (th
 reactions' residuals) and ``joint_reactions.csv`` (both solvers' reactions, in K and in each child
 frame), ``report.md`` (the tables and the assumptions), ``pinocchio_model.npz`` / ``.csv`` (the
 reference model's joint motion, closure forces and residuals), and for the paper level
-``ablation.png``.
+``ablation.png``. With ``--engines ...,mujoco`` also ``mujoco_model.csv`` (MuJoCo's joint
+motion, closure forces, residuals and soft answer) and ``mujoco_soft.png``; the third engine's
+pairs are in ``residuals.json`` (:mod:`.engines`).
 
 A report cannot lie: every file is written into a temporary folder beside ``--out`` and the
 folder is renamed into place only when complete (an existing report is first renamed aside whole,
@@ -305,6 +307,8 @@ def _write_files(run: ValidationRun, folder: Path, residuals: str, marker: str) 
         paths["mujoco_soft.png"] = folder / "mujoco_soft.png"
         plot_soft_constraints(run).savefig(paths["mujoco_soft.png"], dpi=110)
     # the reference model's full record: q, v, a of every tree joint, closure forces, residuals
+    if run.mujoco is not None:  # the third engine's record: joint motion, closure forces, residuals
+        paths["mujoco_model.csv"] = write_csv(folder / "mujoco_model.csv", run.mujoco.result.columns())
     paths["pinocchio_model.npz"] = folder / "pinocchio_model.npz"
     run.reference.save_npz(paths["pinocchio_model.npz"])
     paths["pinocchio_model.csv"] = folder / "pinocchio_model.csv"

@@ -66,7 +66,9 @@ class MujocoResult:
 
     Attributes:
         forces: the exact F_a, F_c (solver "mujoco").
-        qpos, qvel, qacc: (N, nv) in MuJoCo's dof order (``joint_names``).
+        qpos, qvel, qacc: (N, nv) in MuJoCo's dof order (``joint_names``); ``joint_units``
+            the position unit (``m`` or ``rad``) of the joints ``joint_units_names``.
+        lambda_labels, lambda_units: one per closure row (``S1.fx`` ...: K axes).
         lambda_: closure forces (N, m) [N, N m], K axes.
         residuals: name -> (N,) per-sample residuals (closure_position, closure_velocity,
             closure_acceleration, kkt, fext, site_acceleration, condition_kinematics,
@@ -85,6 +87,10 @@ class MujocoResult:
     soft: SoftAnswer | None
     mass_floor_kg: float
     floored_bodies: tuple[str, ...]
+    joint_units_names: tuple[str, ...] = ()
+    joint_units: tuple[str, ...] = ()
+    lambda_labels: tuple[str, ...] = ()
+    lambda_units: tuple[str, ...] = ()
 
     @property
     def F_a(self) -> np.ndarray:
@@ -93,6 +99,27 @@ class MujocoResult:
     @property
     def F_c(self) -> np.ndarray:
         return self.forces.F_c
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """Every series as CSV columns, names with units: time, exact F_a and F_c, qpos, qvel,
+        qacc per joint, lambda (K axes), residuals, and the soft answer's F_a."""
+        cols = self.forces.columns()
+        units = dict(zip(self.joint_units_names, self.joint_units))
+        rate = {"m": ("m/s", "m/s^2"), "rad": ("rad/s", "rad/s^2")}
+        for k, name in enumerate(self.joint_names):
+            unit = units[name]
+            cols[f"qpos {name} [{unit}]"] = self.qpos[:, k]
+            cols[f"qvel {name} [{rate[unit][0]}]"] = self.qvel[:, k]
+            cols[f"qacc {name} [{rate[unit][1]}]"] = self.qacc[:, k]
+        for k, (label, unit) in enumerate(zip(self.lambda_labels, self.lambda_units)):
+            cols[f"lambda {label} [{unit}]"] = self.lambda_[:, k]
+        for name, values in self.residuals.items():
+            cols[f"residual {name}"] = values
+        if self.soft is not None:
+            for k, (name, unit) in enumerate(zip(self.forces.actuator_names, self.forces.actuator_units)):
+                cols[f"soft F_a{k + 1} {name} [{unit}]"] = self.soft.F_a[:, k]
+            cols["soft max |qfrc_inverse| unactuated [N or N m]"] = self.soft.unactuated_residual
+        return cols
 
     @property
     def max_condition_number(self) -> float:
@@ -173,8 +200,16 @@ def solve_model(mm: MujocoModel, samples: TaskSamples, *, progress: Progress | N
                                  max_exact_lambda=float(np.max(np.abs(lam))) if lam.size else 0.0)
     names = tuple(description.joint_order)
     order = sorted(names, key=lambda j: mm.joint_dof[j])
+    labels, units = [], []
+    for c in mm.closures:
+        comps = ("fx", "fy", "fz") if c.type == "point" else ("fx", "fy", "fz", "mx", "my", "mz")
+        labels += [f"{c.name}.{comp}" for comp in comps]
+        units += ["N" if comp.startswith("f") else "N m" for comp in comps]
     return MujocoResult(forces=forces, joint_names=tuple(order), qpos=Q, qvel=V, qacc=Acc, lambda_=lam, residuals=res,
-                        soft=soft_answer, mass_floor_kg=mm.mass_floor_kg, floored_bodies=mm.floored_bodies)
+                        soft=soft_answer, mass_floor_kg=mm.mass_floor_kg, floored_bodies=mm.floored_bodies,
+                        joint_units_names=tuple(order),
+                        joint_units=tuple("m" if description.joints[j].type == "prismatic" else "rad" for j in order),
+                        lambda_labels=tuple(labels), lambda_units=tuple(units))
 
 
 def solve(mechanism: Description | MujocoModel, samples: TaskSamples, *, progress: Progress | None = None,
