@@ -113,3 +113,22 @@ def test_loaded_trimule_replays_under_its_process_wrench() -> None:
     spec = Path(TRIMULE_SPEC).parent / "trimule_loaded.yaml"
     run = run_replay(spec, step_s=0.02, show_progress=False)
     assert run.passed and run.reference.observed_order > 3.0
+
+
+def test_replay_report_is_a_pkm_dyn_report(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Published whole with its run.json marker (a second run replaces it); a folder of other
+    files is refused in one line and left alone."""
+    out = tmp_path / "replay"
+    for _ in range(2):
+        assert main(["replay", str(TRIMULE_SPEC), "--out", str(out), "--step", "0.05", "--quiet"]) == 0
+    marker = json.loads((out / "run.json").read_text())
+    assert marker["tool"] == "pkm-dyn" and marker["kind"] == "replay"
+    assert sorted(p.name for p in out.iterdir()) == ["replay.csv", "replay.json", "replay.png", "run.json"]
+    foreign = tmp_path / "foreign"
+    foreign.mkdir()
+    (foreign / "notes.txt").write_text("mine")
+    capsys.readouterr()
+    assert main(["replay", str(TRIMULE_SPEC), "--out", str(foreign), "--step", "0.05", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "refusing to replace it" in err
+    assert [p.name for p in foreign.iterdir()] == ["notes.txt"]

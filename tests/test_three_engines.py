@@ -49,7 +49,7 @@ def test_a_perturbed_mujoco_side_fails(monkeypatch: pytest.MonkeyPatch) -> None:
         body[pid] = body[pid] * 1.001
         return mm
 
-    monkeypatch.setattr("pkm_dyn.mujoco_model.solver.build_mujoco_model", heavier)
+    monkeypatch.setattr("pkm_dyn.mujoco_model.build_mujoco_model", heavier)  # what the harness builds with
     run = run_validation(TRIMULE_SPEC, samples=5, show_progress=False, engines=("screw", "pinocchio", "mujoco"))
     assert run.comparison.passed and not run.passed
     assert not run.mujoco.pairs["mujoco - pinocchio"].passed and not run.mujoco.pairs["screw - mujoco"].passed

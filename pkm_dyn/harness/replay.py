@@ -34,8 +34,10 @@ with its observed order, and its flag is expected); the exit status follows the 
 from __future__ import annotations
 
 import argparse
-import json
+import os
+import shutil
 import sys
+import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -94,7 +96,9 @@ class EngineReplay:
     def as_json(self) -> dict:
         return {"engine": self.engine, "integrator": self.integrator, "order": self.order,
                 "max_task_drift_m": self.max_task_drift_m, "max_closure_drift": float(np.max(self.closure_drift)),
-                "max_task_drift_half_step_m": self.task_drift_half_m, "observed_order": self.observed_order,
+                "max_task_drift_half_step_m": self.task_drift_half_m,
+                # no order is measured when the drift at h/2 is exactly zero
+                "observed_order": self.observed_order if np.isfinite(self.observed_order) else None,
                 "flagged": bool(self.flags), "flags": list(self.flags), "warnings": list(self.warnings),
                 "note": self.note}
 
@@ -254,29 +258,55 @@ def replay_json(run: ReplayRun) -> dict:
             "engines": [r.as_json() for r in run.replays], "timings_s": run.timings_s}
 
 
-def write_replay_report(run: ReplayRun, out_dir: Path) -> dict[str, Path]:
-    from .report import ensure_folder
+def write_replay_report(run: ReplayRun, out_dir: Path, argv: list[str] | None = None) -> dict[str, Path]:
+    """Write ``replay.json``, ``replay.png``, ``replay.csv`` and the ``run.json`` marker into a
+    temporary folder beside ``out_dir`` and rename it into place when complete, as the
+    validation report does (:mod:`.report`: an existing ``out_dir`` must be empty or a pkm-dyn
+    report; strict JSON, no partial report)."""
+    from pkm_dyn import __version__
 
-    out_dir = ensure_folder(Path(out_dir))
-    paths = {"replay.json": out_dir / "replay.json", "replay.png": out_dir / "replay.png",
-             "replay.csv": out_dir / "replay.csv"}
-    paths["replay.json"].write_text(json.dumps(replay_json(run), indent=2) + "\n")
-    plot_replay(run).savefig(paths["replay.png"], dpi=110)
-    columns = {"time [s]": run.reference.time_s}
-    for r in run.replays:
-        if r.time_s.shape == run.reference.time_s.shape:
-            columns[f"{r.engine} task drift [m]"] = r.task_drift_m
-            columns[f"{r.engine} closure drift [m or rad]"] = r.closure_drift
-    write_csv(paths["replay.csv"], columns)
-    return paths
+    from . import report
+
+    out = Path(out_dir)
+    target = Path(os.path.abspath(out))
+    report.check_out_folder(out)
+    document = report.strict_json(replay_json(run), out / "replay.json")
+    marker = report.strict_json({"tool": "pkm-dyn", "report_format": 1, "kind": "replay", "version": __version__,
+                                 "command": ["pkm-dyn", *argv] if argv is not None else None,
+                                 "timings_s": {k: float(v) for k, v in run.timings_s.items()}}, out / report.MARKER)
+    staging: Path | None = None
+    names = ("replay.json", "replay.png", "replay.csv", report.MARKER)
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        staging = Path(tempfile.mkdtemp(prefix=f".{target.name}.pkm-dyn-tmp-", dir=target.parent))
+        staging.chmod(0o777 & ~report._umask())  # mkdtemp's 0700 would hide the report from others
+        (staging / "replay.json").write_text(document)
+        plot_replay(run).savefig(staging / "replay.png", dpi=110)
+        columns = {"time [s]": run.reference.time_s}
+        for r in run.replays:
+            if r.time_s.shape == run.reference.time_s.shape:
+                columns[f"{r.engine} task drift [m]"] = r.task_drift_m
+                columns[f"{r.engine} closure drift [m or rad]"] = r.closure_drift
+        write_csv(staging / "replay.csv", columns)
+        (staging / report.MARKER).write_text(marker)
+        report._publish(staging, target)
+        staging = None
+    except OSError as err:
+        raise PkmDynError(f"{err.filename or out}: cannot write the replay report ({err.strerror or err}); "
+                          f"{out} is unchanged") from None
+    finally:
+        if staging is not None:
+            shutil.rmtree(staging, ignore_errors=True)
+    return {name: out / name for name in names}
 
 
 def run_cli_replay(args: argparse.Namespace) -> int:
-    """``pkm-dyn replay``: 0 when the Pinocchio replay stays within its bound and order, else 1."""
+    """``pkm-dyn replay``: 0 when the Pinocchio replay is not flagged (its drift follows the
+    integrator's order), else 1."""
     from .engines import parse_engines
-    from .report import ensure_folder
+    from .report import check_out_folder
 
-    ensure_folder(Path(args.out))
+    check_out_folder(Path(args.out))  # a bad --out fails before anything is solved
     engines = ("pinocchio",)
     if args.engines is not None:
         names = parse_engines("screw,pinocchio," + args.engines)
@@ -293,7 +323,7 @@ def run_cli_replay(args: argparse.Namespace) -> int:
               + ("" if not r.flags else "  FLAGGED: " + "; ".join(r.flags))
               + ("" if not r.warnings else "  warning: " + "; ".join(r.warnings)))
         print(f"             {r.note}")
-    paths = write_replay_report(run, Path(args.out))
+    paths = write_replay_report(run, Path(args.out), getattr(args, "argv", None))
     print(f"\n{'PASS' if run.passed else 'FLAGGED'}; report in {paths['replay.json'].parent}")
     sys.stdout.flush()
     return 0 if run.passed else 1
