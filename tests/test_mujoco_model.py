@@ -222,3 +222,23 @@ def test_mujoco_reads_the_compiled_xacro_text(trimule_copy: Path) -> None:
     sidecar.write_text((trimule_copy / "trimule.yaml").read_text().replace("urdf: trimule.urdf", "urdf: trimule.urdf.xacro"))
     mm = build_mujoco_model(load_description(sidecar))
     assert mm.model.nv == 12 and inertia_mismatches(mm) == []
+
+
+def test_a_task_coordinate_it_does_not_implement_is_refused() -> None:
+    """A task coordinate with more than a frame and an axis (e.g. an orientation one) is one
+    line, not silently read as a position coordinate."""
+    from dataclasses import dataclass
+
+    from pkm_dyn.description.model import TaskCoordinate
+    from pkm_dyn.errors import DescriptionError
+
+    @dataclass(frozen=True)
+    class Orientation(TaskCoordinate):
+        kind: str = "rotation"
+
+    description = load_description(REPO / "urdf/trimule/trimule.yaml")
+    first = description.task_coordinates[0]
+    changed = type(description)(**{**description.__dict__, "task_coordinates": (
+        Orientation(name=first.name, frame=first.frame, axis_K=first.axis_K), *description.task_coordinates[1:])})
+    with pytest.raises(DescriptionError, match="position task coordinates"):
+        build_mujoco_model(changed)

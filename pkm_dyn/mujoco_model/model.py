@@ -230,6 +230,14 @@ def build_mujoco_model(description: Description, *, use_armature: bool = True,
     centres of mass or inertias it read differ from the description's
     (:func:`inertia_mismatches`).
     """
+    # MuJoCo's kinematics (:mod:`.kinematics`) implements position task coordinates, axis_K . p;
+    # a task coordinate with more to it is refused rather than read as one
+    for task in description.task_coordinates:
+        extra = sorted(set(getattr(task, "__dataclass_fields__", {})) - {"name", "frame", "axis_K"})
+        if extra:
+            raise DescriptionError(description.sidecar_path,
+                                   f"task coordinate {task.name!r}: the MuJoCo engine reads position task coordinates "
+                                   f"(axis . frame origin) only, this one also has {extra}")
     text = urdf_for_mujoco(description)
     try:
         spec = mujoco.MjSpec.from_string(text)
