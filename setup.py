@@ -12,7 +12,8 @@ from setuptools import find_namespace_packages, find_packages, setup
 DESCRIPTION_FOLDERS = [f"pkm_dyn.descriptions.{name}" for name in find_namespace_packages(where="urdf", exclude=["*__pycache__*"])]
 
 setup(
-    packages=find_packages(include=["pkm_dyn", "pkm_dyn.*"]) + ["pkm_dyn.descriptions", "pkm_dyn.validation_suite"]
+    packages=find_packages(include=["pkm_dyn", "pkm_dyn.*"]) + ["pkm_dyn.descriptions", "pkm_dyn.validation_suite",
+                                                                  "pkm_dyn.validation_suite.studies"]
     + DESCRIPTION_FOLDERS,
     package_dir={"pkm_dyn.descriptions": "urdf", "pkm_dyn.validation_suite": "validation"},
 )

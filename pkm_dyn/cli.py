@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 from collections.abc import Sequence
 
 from .errors import PkmDynError
@@ -142,6 +143,30 @@ def _replay(args: argparse.Namespace) -> int:
     return run_cli_replay(args)
 
 
+def _sweep(args: argparse.Namespace) -> int:
+    try:
+        from .sweep import run_study
+    except ImportError as err:  # the optional extra is missing
+        raise PkmDynError(f"pkm-dyn sweep needs the 'sweep' extra ({err.name} is missing): pip install 'pkm-dyn[sweep]'") from err
+
+    result = run_study(args.study, args.out if args.out is not None else f"out/sweep/{Path(args.study).stem}",
+                       workers=args.workers, scheduler=args.scheduler, show_progress=not args.quiet)
+    study, rows = result.study, result.rows
+    ok = [r for r in rows if r["status"] == "ok"]
+    print(f"{study.name}: {len(rows)} cases on {result.run.workers} Dask worker(s) in {result.run.wall_s:.1f} s; "
+          f"{len(ok)} ran ({len(ok) - len(result.cross_check_failed)} passed the cross-check), "
+          f"{len(result.failed)} not run (unreachable or singular, error in the table)")
+    peaks = [c for c in result.columns if c.startswith("peak |F_a")]
+    for column in peaks:
+        values = [r[column] for r in ok]
+        if values:
+            worst = max(ok, key=lambda r: r[column])
+            print(f"  largest {column}: {max(values):.6g} (case {worst['case']})")
+    for path in result.files:
+        print(f"wrote {path}")
+    return 1 if result.cross_check_failed else 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="pkm-dyn",
@@ -208,6 +233,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--engines", default=None, help="add mujoco to replay with MuJoCo's integrator as well")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=_replay)
+    p = sub.add_parser("sweep", help="a design study on Dask: parameters x trajectory families, one table row per case, "
+                                     "a workspace map and a sensitivity plot (exit 1 if a case's cross-check fails)")
+    p.add_argument("study", help="study YAML, or a shipped study's name (e.g. trimule_workspace)")
+    p.add_argument("--out", default=None, help="output folder (default: out/sweep/<study>)")
+    p.add_argument("--workers", type=int, default=2, help="worker processes of the local Dask cluster (default 2)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run on an existing Dask cluster (tcp://host:8786) instead of a local one")
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    p.set_defaults(run=_sweep)
     return parser
 
 

@@ -222,10 +222,23 @@ def study_cases(study: Study) -> list[Case]:
     """Every case: the product of all parameters' values (first parameter slowest) and the grid."""
     from pkm_dyn.description.loader import resolve_spec
 
+    from pkm_dyn.description import load_description
+
+    from .edit import read_value
+
     try:
         sidecar, _ = resolve_spec(study.description)
+        description = load_description(sidecar)
     except PkmDynError as err:
         raise StudyError(study.source, f"description: {err}") from err
+    if len(study.grid.center) != description.dof:
+        raise StudyError(study.source, f"trajectories.grid.center: {len(study.grid.center)} values for the "
+                                       f"{description.dof} task coordinates of {description.name}")
+    for k, p in enumerate(study.parameters):
+        try:
+            read_value(sidecar, p.kind, p.path)
+        except PkmDynError as err:
+            raise StudyError(study.source, f"parameters[{k}].{p.kind}: {getattr(err, 'detail', err)}") from err
     value_lists = [p.values for p in study.parameters]
     cases = []
     for combination in itertools.product(*value_lists):
