@@ -38,7 +38,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("spec", nargs="?", default=None, help="description (default: the TriMule)")
     parser.add_argument("--samples", type=int, nargs="+", default=[100, 1000, 10000])
     parser.add_argument("--repeat", type=int, default=3, help="best of this many runs (1 for 10,000 samples)")
+    parser.add_argument("--sweep", choices=("yes", "no", "only"), default="yes",
+                        help="also time the sweep on 1 and 2 Dask workers (needs the sweep extra); 'only': just that")
     args = parser.parse_args(None if argv is None else list(argv))
+    if args.sweep == "only":
+        _sweep_benchmark()
+        return 0
     spec = args.spec or default_spec("exact")
     description = load_description(spec)
     print(f"{description.name}; best of {args.repeat} (one run from 10,000 samples on)")
@@ -59,7 +64,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         t_all = _best_of(repeat, whole)
         print(f"{count:8d} {1e3 * t_pin / count:22.3f} {1e3 * t_screw / count:18.3f} {t_pin / t_screw:10.2f} "
               f"{t_all:13.2f} {1e3 * t_all / count:21.3f}", flush=True)
+    if args.sweep == "yes":
+        _sweep_benchmark()
     return 0
+
+
+def _sweep_benchmark() -> None:
+    try:
+        from pkm_dyn.sweep.benchmark import print_sweep_benchmark
+    except ImportError as err:
+        print(f"\nsweep: not timed ({err.name} missing: pip install 'pkm-dyn[sweep]')")
+        return
+    print_sweep_benchmark((1, 2))
 
 
 if __name__ == "__main__":
