@@ -1,9 +1,10 @@
 """The ``pkm-dyn`` command line: ``list``, ``copy``, ``describe``, ``assemble``, ``init``, ``validate``,
-``suite``, ``loads`` and ``replay``. A description is a sidecar path, a URDF path with a same-stem sidecar
-beside it, or a shipped description's name (``pkm-dyn list``).
+``suite``, ``loads``, ``replay`` and ``sweep``. A description is a sidecar path, a URDF path with a
+same-stem sidecar beside it, or a shipped description's name (``pkm-dyn list``).
 
 ``main(argv)`` is testable in-process. Exit status: 0 success, 1 a validation channel failed
-(for ``loads``: its cross-check; for ``replay``: the Pinocchio replay is flagged), 2 bad input or options (one-line message on stderr naming the
+(for ``loads``: its cross-check; for ``replay``: the Pinocchio replay is flagged; for ``sweep``: a
+case's cross-check), 2 bad input or options (one-line message on stderr naming the
 file, key, option or sample, no traceback), 130 interrupted (Ctrl-C; one line, no traceback, no
 partial report).
 """
@@ -11,8 +12,8 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 from collections.abc import Sequence
+from pathlib import Path
 
 from .errors import PkmDynError
 
