@@ -5,7 +5,8 @@
   the largest over their values (the design load at that point). Points where no case ran
   (unreachable, singular) are grey with an x.
 - ``sensitivity.png``: one panel per varied parameter: the peak |F_a| of each actuator over the
-  whole grid (the largest over the other parameters too) against the parameter's value.
+  grid points where every case ran (the largest over them and over the other parameters)
+  against the parameter's value.
 """
 from __future__ import annotations
 
@@ -44,6 +45,16 @@ def workspace_grid(study: Study, rows: Sequence[dict[str, Any]], column: str) ->
     return grid
 
 
+def common_points(rows: Sequence[dict[str, Any]]) -> set[tuple[int, int]]:
+    """Grid points where every case ran: a sensitivity over them compares like with like (a point
+    reached under one parameter value but not another would otherwise tilt the curve)."""
+    points: dict[tuple[int, int], bool] = {}
+    for row in rows:
+        key = (int(row["grid_i"]), int(row["grid_j"]))
+        points[key] = points.get(key, True) and row["status"] == "ok"
+    return {key for key, ok in points.items() if ok}
+
+
 def plot_workspace_map(study: Study, rows: Sequence[dict[str, Any]], columns: Sequence[str], task_names: Sequence[str],
                        path: Path) -> Path:
     import matplotlib
@@ -62,8 +73,7 @@ def plot_workspace_map(study: Study, rows: Sequence[dict[str, Any]], columns: Se
         mesh = ax.pcolormesh(xe, ye, np.ma.masked_invalid(grid).T, cmap=cmap, shading="flat")
         missing = np.isnan(grid)
         if missing.any():
-            ax.scatter(X[missing], Y[missing], marker="x", color="0.35", s=25, label="not run (unreachable or singular)")
-            ax.legend(loc="lower left", fontsize=7, framealpha=0.8)
+            ax.scatter(X[missing], Y[missing], marker="x", color="0.35", s=25)
         label, unit = column.split(" [")[0], column.split(" [")[-1].rstrip("]")
         fig.colorbar(mesh, ax=ax, label=f"{label.replace('peak ', 'peak ')} [{unit}]")
         ax.set_xlabel(f"start {task_names[a]} [m]")
@@ -74,9 +84,9 @@ def plot_workspace_map(study: Study, rows: Sequence[dict[str, Any]], columns: Se
     what = (f"circle r = {motion.radius_m:g} m" if motion.type == "circle" else f"move by {list(motion.displacement_m)} m")
     fixed = ", ".join(f"{task_names[k]} = {v:g} m" for k, v in enumerate(study.grid.center) if k not in (a, b))
     extra = " (largest over the varied parameters)" if study.parameters else ""
-    fig.suptitle(f"{study.name}: peak actuator force of a {motion.law} {what} from each point{extra}; "
-                 f"v <= {motion.speed_m_s:g} m/s, a <= {motion.acceleration_m_s2:g} m/s^2" + (f"; {fixed}" if fixed else ""),
-                 fontsize=9)
+    fig.suptitle(f"{study.name}: peak actuator force of a {motion.law} {what} from each point{extra}\n"
+                 f"v <= {motion.speed_m_s:g} m/s, a <= {motion.acceleration_m_s2:g} m/s^2" + (f"; {fixed}" if fixed else "")
+                 + "; grey x: not run (unreachable or singular)", fontsize=9)
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
@@ -92,21 +102,24 @@ def plot_sensitivity(study: Study, rows: Sequence[dict[str, Any]], columns: Sequ
     import matplotlib.pyplot as plt
 
     peaks = _peak_columns(columns)
-    fig, axes = plt.subplots(1, len(study.parameters), figsize=(5.0 * len(study.parameters), 3.8), squeeze=False,
-                             constrained_layout=True)
+    points = common_points(rows)
+    fig, axes = plt.subplots(1, len(study.parameters), figsize=(max(6.5, 5.0 * len(study.parameters)), 4.2),
+                             squeeze=False, constrained_layout=True)
     for ax, parameter in zip(axes[0], study.parameters):
         for column in peaks:
             values = []
             for v in parameter.values:
-                hits = [r[column] for r in rows if r["status"] == "ok" and r[parameter.name] == v]
+                hits = [r[column] for r in rows if r["status"] == "ok" and r[parameter.name] == v
+                        and (int(r["grid_i"]), int(r["grid_j"])) in points]
                 values.append(max(hits) if hits else np.nan)
             ax.plot(parameter.values, values, marker="o", label=column.replace("peak ", ""))
-        ax.set_xlabel(f"{parameter.name} ({'factor of the description value' if parameter.relative else 'value'}; "
-                      f"{parameter.kind}: {parameter.path})", fontsize=8)
-        ax.set_ylabel("peak |F_a| over the grid [N or N m]")
+        ax.set_xlabel(f"{parameter.name} ({'factor of the description value' if parameter.relative else 'value'})\n"
+                      f"{parameter.kind}: {parameter.path}", fontsize=8)
+        ax.set_ylabel("largest peak |F_a| [N or N m]")
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=7)
-    fig.suptitle(f"{study.name}: sensitivity of the peak actuator forces (largest over every start point)", fontsize=9)
+    fig.suptitle(f"{study.name}: peak actuator forces against each parameter\n(largest over the {len(points)} start "
+                 "points where every case ran)", fontsize=9)
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
