@@ -197,3 +197,20 @@ def test_bad_study_files_give_one_line(tmp_path, capsys, case):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith(f"pkm-dyn: error: {path}: ") and expected in err
     assert not (tmp_path / "out").exists()  # nothing half-written
+
+
+def test_parquet_table_equals_the_csv(tmp_path):
+    pq = pytest.importorskip("pyarrow.parquet")
+    from pkm_dyn.sweep.table import write_table
+
+    columns = ["case", "status", "passed", "peak |F_a1| L1_P [N]", "error"]
+    rows = [{"case": 0, "status": "ok", "passed": True, "peak |F_a1| L1_P [N]": 812.25, "error": ""},
+            {"case": 1, "status": "failed", "passed": "", "peak |F_a1| L1_P [N]": math.nan, "error": "WorkspaceError: x"}]
+    paths = write_table(rows, columns, tmp_path)
+    assert [p.name for p in paths] == ["sweep.csv", "sweep.parquet"]
+    table = pq.read_table(tmp_path / "sweep.parquet").to_pydict()
+    assert list(table) == columns
+    assert table == {"case": [0, 1], "status": ["ok", "failed"], "passed": [True, None],
+                     "peak |F_a1| L1_P [N]": [812.25, None], "error": [None, "WorkspaceError: x"]}
+    csv_rows = read_table(tmp_path / "sweep.csv")
+    assert csv_rows[0]["peak |F_a1| L1_P [N]"] == 812.25 and csv_rows[1]["error"] == "WorkspaceError: x"
