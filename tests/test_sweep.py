@@ -214,3 +214,24 @@ def test_parquet_table_equals_the_csv(tmp_path):
                      "peak |F_a1| L1_P [N]": [812.25, None], "error": [None, "WorkspaceError: x"]}
     csv_rows = read_table(tmp_path / "sweep.csv")
     assert csv_rows[0]["peak |F_a1| L1_P [N]"] == 812.25 and csv_rows[1]["error"] == "WorkspaceError: x"
+
+
+def test_sweep_on_an_existing_cluster(tmp_path, capsys):
+    from dask.distributed import LocalCluster
+
+    # two start points: the first in the workspace, the second far outside it
+    text = SMALL_STUDY.replace("""parameters:
+  - name: platform_mass_scale
+    urdf: "link[name=platform].inertial.mass"
+    scale: [1.0, 1.3]
+""", "").replace("{start: -0.3, stop: 0.0, count: 2}", "{start: 0.0, stop: 0.0, count: 1}")
+    path = _write(tmp_path, text)
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
+        assert main(["sweep", str(path), "--out", str(tmp_path / "out"), "--scheduler", cluster.scheduler_address,
+                     "--quiet"]) == 0
+        assert len(cluster.scheduler.workers) == 1  # the sweep left the cluster as it found it
+    out = capsys.readouterr()
+    assert "small: 2 cases on 1 Dask worker(s)" in out.out and "sweep:" not in out.err  # --quiet: no progress
+    rows = read_table(tmp_path / "out" / "sweep.csv")
+    assert [r["status"] for r in rows] == ["ok", "failed"]
+    assert not (tmp_path / "out" / "sensitivity.png").exists()  # no parameter varied: no sensitivity plot
