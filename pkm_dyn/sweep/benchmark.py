@@ -29,14 +29,16 @@ def _load_average() -> str:
 
 
 def sweep_benchmark(worker_counts: Sequence[int] = (1, 2), study: str = BENCHMARK_STUDY) -> dict[str, float]:
-    """Wall times [s]: ``serial`` (no Dask) and ``workers=N`` for each N."""
+    """Wall times [s]: ``serial`` (no Dask) and ``workers=N`` for each N; ``case serial`` and
+    ``case workers=N``: the mean time of one case as measured inside the process that ran it
+    (equal on 1 and 2 workers when the two cores are free; larger when something else takes one)."""
     cases = study_cases(load_study(find_study(study)))
     times: dict[str, float] = {}
     run_case(cases[0])  # warm this process up as the workers are
     start = time.perf_counter()
-    for case in cases:
-        run_case(case)
+    rows = [run_case(case) for case in cases]
     times["serial"] = time.perf_counter() - start
+    times["case serial"] = sum(r["case wall time [s]"] for r in rows) / len(rows)
     for n in worker_counts:
         with dask_client(workers=n) as client:
             client.wait_for_workers(n)
@@ -44,7 +46,9 @@ def sweep_benchmark(worker_counts: Sequence[int] = (1, 2), study: str = BENCHMAR
             warm = [client.submit(run_case, cases[k % len(cases)], pure=False, workers=[w])
                     for k, w in enumerate(client.scheduler_info()["workers"])]
             client.gather(warm)
-            times[f"workers={n}"] = run_cases(cases, client).wall_s
+            run = run_cases(cases, client)
+            times[f"workers={n}"] = run.wall_s
+            times[f"case workers={n}"] = sum(r["case wall time [s]"] for r in run.rows) / len(run.rows)
     return times
 
 
@@ -54,12 +58,14 @@ def print_sweep_benchmark(worker_counts: Sequence[int] = (1, 2)) -> dict[str, fl
           f"cores; load average before: {_load_average()}")
     times = sweep_benchmark(worker_counts)
     base = times[f"workers={worker_counts[0]}"]
-    header = f"{'run':>12} {'wall [s]':>9} {'cases/s':>8} {'speed-up vs 1 worker':>21}"
+    header = f"{'run':>12} {'wall [s]':>9} {'cases/s':>8} {'one case [s]':>13} {'speed-up vs 1 worker':>21}"
     print(header)
     print("-" * len(header))
-    print(f"{'serial':>12} {times['serial']:9.2f} {len(cases) / times['serial']:8.2f} {'(no Dask)':>21}")
+    print(f"{'serial':>12} {times['serial']:9.2f} {len(cases) / times['serial']:8.2f} {times['case serial']:13.3f} "
+          f"{'(no Dask)':>21}")
     for n in worker_counts:
         t = times[f"workers={n}"]
-        print(f"{f'{n} worker(s)':>12} {t:9.2f} {len(cases) / t:8.2f} {base / t:21.2f}", flush=True)
+        print(f"{f'{n} worker(s)':>12} {t:9.2f} {len(cases) / t:8.2f} {times[f'case workers={n}']:13.3f} {base / t:21.2f}",
+              flush=True)
     print(f"load average after: {_load_average()}")
     return times
