@@ -10,6 +10,7 @@ import pytest
 
 from pkm_dyn.cli import main
 from pkm_dyn.description import load_description
+from pkm_dyn.errors import PkmDynError
 from pkm_dyn.harness.harness import run_validation
 from pkm_dyn.mechanisms import trimule
 from pkm_dyn.sweep.edit import Change, read_value, write_case_description
@@ -235,3 +236,17 @@ def test_sweep_on_an_existing_cluster(tmp_path, capsys):
     rows = read_table(tmp_path / "out" / "sweep.csv")
     assert [r["status"] for r in rows] == ["ok", "failed"]
     assert not (tmp_path / "out" / "sensitivity.png").exists()  # no parameter varied: no sensitivity plot
+
+
+def test_shipped_studies_load_by_name():
+    from pkm_dyn.sweep.driver import find_study, shipped_studies
+
+    assert set(shipped_studies()) == {"trimule_workspace", "sweep_benchmark"}
+    study = load_study(find_study("trimule_workspace"))
+    cases = study_cases(study)
+    assert len(cases) == 3 * 9 * 9
+    # the grid is centred on the paper's Eq. (11) circle of the shipped TriMule, at its height
+    assert list(study.grid.center) == load_description("trimule").trajectory["center"]
+    assert {c.changes[0][2] for c in cases} == {"joint[name=L1_U1].origin.xyz[1]"}
+    with pytest.raises(PkmDynError, match="no such study file, nor a shipped study"):
+        find_study("no_such_study")
