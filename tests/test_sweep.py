@@ -68,7 +68,9 @@ def test_small_study_table_equals_direct_runs(tmp_path, capsys):
         assert (row["start x_A [m]"], row["start y_A [m]"]) == pytest.approx(case.start[:2], rel=0, abs=1e-15)
         if case.start[0] > 2.0:  # the unreachable start point: recorded, never fatal
             assert row["status"] == "failed" and row["passed"] == ""
-            assert row["error"].startswith("WorkspaceError: sample 0") and "leaves the workspace" in row["error"]
+            # the error names the user's sidecar (the case's copy is gone), the sample and the joint
+            assert row["error"].startswith(f"WorkspaceError: {SIDECAR} (case copy): sample 0 (t = 0 s): joint ")
+            assert "leaves the workspace" in row["error"]
             assert math.isnan(row["peak |F_a1| L1_P [N]"]) if isinstance(row["peak |F_a1| L1_P [N]"], float) else row["peak |F_a1| L1_P [N]"] == ""
             continue
         ran += 1

@@ -95,8 +95,10 @@ def run_case(case: Case) -> dict[str, Any]:
         except (PkmDynError, np.linalg.LinAlgError) as err:
             row["status"] = "failed"
             # the case's copy is gone once the row is returned: name the user's file instead
-            text = f"{type(err).__name__}: {err}".replace(str(Path(folder) / Path(case.description).parent.name),
-                                                           str(Path(case.description).parent) + " (case copy)")
+            source = Path(case.description)
+            copy = Path(folder) / source.parent.name
+            text = (f"{type(err).__name__}: {err}".replace(str(copy / source.name), f"{source} (case copy)")
+                    .replace(str(copy), f"{source.parent} (case copy)"))
             row["error"] = " ".join(text.split())
     row["case wall time [s]"] = time.perf_counter() - start
     return row
