@@ -166,6 +166,7 @@ BAD_STUDIES = {
     "missing sidecar key": ("bad_key", "parameters[0].sidecar: sidecar path 'gravity_m_s2[5]': no list entry [5] there"),
     "center size": ("center", "trajectories.grid.center: 2 values for the 3 task coordinates"),
     "yaml": ("yaml", "malformed YAML at line"),
+    "duplicate key": ("duplicate", "line 4"),
 }
 
 
@@ -183,6 +184,7 @@ def _bad_text(kind: str) -> str:
         "bad_key": ('urdf: "link[name=platform].inertial.mass"', 'sidecar: "gravity_m_s2[5]"'),
         "center": ("center: [0.0, -0.145, 0.75]", "center: [0.0, -0.145]"),
         "yaml": ("axes: [0, 1]", "axes: [0, 1"),
+        "duplicate": ("samples: 21\n", "samples: 21\nsamples: 31\n"),
     }
     old, new = edits[kind]
     assert old in text

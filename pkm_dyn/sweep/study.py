@@ -38,8 +38,8 @@ from typing import Any
 
 import jsonschema
 import numpy as np
-import yaml
 
+from pkm_dyn.description.safe_yaml import read_yaml
 from pkm_dyn.errors import DescriptionError, PkmDynError
 
 #: Samples per case when the study does not say.
@@ -155,21 +155,17 @@ def load_study(path: str | Path) -> Study:
     """Read and check a study file; every fault is one :class:`StudyError` naming the key path."""
     path = Path(path)
     source = str(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except OSError as err:
-        raise StudyError(source, f"cannot read the study file: {err.strerror or err}") from err
-    except yaml.YAMLError as err:
-        mark = getattr(err, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
-        problem = getattr(err, "problem", None) or str(err)
-        raise StudyError(source, f"malformed YAML{where}: {' '.join(str(problem).split())} (inside {{...}} or [...], "
-                                 "quote a path that holds [ ] or =)") from err
+    try:  # bounded, plain data, duplicate keys refused, one line with the position (as for sidecars)
+        document = read_yaml(path, source, what="study file")
+    except DescriptionError as err:
+        raise StudyError(source, err.detail) from err
+    data = document.data
     validator = jsonschema.Draft202012Validator(_schema())
     errors = sorted(validator.iter_errors(data), key=lambda e: (list(map(str, e.absolute_path)), e.validator))
     if errors:
         best = jsonschema.exceptions.best_match(errors)
-        raise StudyError(source, _schema_message(best))
+        line = document.line_of(tuple(best.absolute_path))
+        raise StudyError(source, _schema_message(best) + (f" (line {line})" if line is not None else ""))
     parameters = []
     names = set()
     for k, p in enumerate(data.get("parameters", [])):
