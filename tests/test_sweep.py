@@ -153,12 +153,22 @@ def test_families_respect_their_limits_and_start_at_the_grid_point():
     assert np.max(np.abs(da - task.acceleration[1:-1])) < 1e-4
     tangential = np.einsum("ij,ij->i", task.acceleration, task.velocity) / np.maximum(np.linalg.norm(task.velocity, axis=1), 1e-300)
     assert np.abs(tangential).max() == pytest.approx(1.0, rel=1e-5)
+    # the limit laws of pkm_dyn/trajectory/laws.py: the binding limit is reached, none is passed
+    # (sampled maxima of piecewise-polynomial profiles: 1e-3 at 4001 samples)
+    for law, jerk in (("trapezoidal", None), ("s_curve", 40.0)):
+        motion = Motion("move", law, speed_m_s=0.5, acceleration_m_s2=2.0, displacement_m=(0.3, 0.0, 0.0), jerk_m_s3=jerk)
+        task = family_samples(motion, (0.0, 0.0, 0.7), (0, 1), 4001)
+        assert task.position[-1] == pytest.approx([0.3, 0.0, 0.7], abs=1e-12)
+        assert np.abs(task.velocity[:, 0]).max() == pytest.approx(0.5, rel=1e-3)
+        assert np.abs(task.acceleration[:, 0]).max() <= 2.0 * (1 + 1e-9)
 
 
 BAD_STUDIES = {
     "unknown key": ("samples: 21\nextra: 1\n", "extra: unknown key"),
     "unknown motion key": ("motion_extra", "trajectories.motion.speed: unknown key"),
     "law": ("law_bad", "trajectories.motion.law: 'linear' is not one of"),
+    "s_curve without jerk": ("s_curve", "trajectories.motion: 'jerk_m_s3' is a required property"),
+    "trapezoidal with jerk": ("trap_jerk", "trajectories.motion.jerk_m_s3: a trapezoidal law has no jerk limit"),
     "circle without radius": ("no_radius", "trajectories.motion: 'radius_m' is a required property"),
     "zero count": ("zero_count", "trajectories.grid.ranges[0].count: 0 is less than the minimum of 1"),
     "neither urdf nor sidecar": ("no_kind", "parameters[0]: give exactly one of 'urdf'"),
@@ -177,6 +187,8 @@ def _bad_text(kind: str) -> str:
     edits = {
         "motion_extra": ("acceleration_m_s2: 5.0}", "acceleration_m_s2: 5.0, speed: 1}"),
         "law_bad": ("law: cycloidal", "law: linear"),
+        "s_curve": ("law: cycloidal", "law: s_curve"),
+        "trap_jerk": ("law: cycloidal", "law: trapezoidal, jerk_m_s3: 10"),
         "no_radius": ("radius_m: 0.05, ", ""),
         "zero_count": ("stop: 3.0, count: 2", "stop: 3.0, count: 0"),
         "no_kind": ('    urdf: "link[name=platform].inertial.mass"\n', ""),

@@ -8,13 +8,14 @@ A rest-to-rest progress law s(tau), 0 <= tau = t/T <= 1, drives a path of length
   coordinates (a, b), ``x_a = c_a + r cos(2 pi s)``, ``x_b = c_b + r sin(2 pi s)``, starting at
   c + r e_a, L = 2 pi r (the paper's Eq. (11) is the cycloidal circle).
 
-Laws (``s``, ``ds/dtau``, ``d2s/dtau2``): cycloidal ``s = tau - sin(2 pi tau)/(2 pi)`` (peaks
-s' = 2, s'' = 2 pi) and quintic ``s = 10 tau^3 - 15 tau^4 + 6 tau^5`` (peaks 15/8, 10/sqrt 3).
+Laws: the rest-to-rest laws of :mod:`pkm_dyn.trajectory.laws` (``cycloidal``, ``quintic``,
+``trapezoidal``, ``s_curve``), through :meth:`~pkm_dyn.trajectory.laws.MotionLaw.within_limits`.
 
-Duration: the shortest T keeping the path speed ``L s'/T`` within ``speed_m_s`` and the path
-(tangential) acceleration ``L s''/T^2`` within ``acceleration_m_s2``:
-``T = max(L s'_max / v, sqrt(L s''_max / a))``. On a circle the centripetal part, at most
-``v^2 / r``, comes on top of the tangential limit.
+Duration: the shortest T keeping the path speed ``L s'/T`` within ``speed_m_s``, the path
+(tangential) acceleration ``L s''/T^2`` within ``acceleration_m_s2`` and, for ``s_curve``, the
+path jerk within ``jerk_m_s3``: the progress limits are these divided by L. For cycloidal and
+quintic, ``T = max(L s'_max / v, sqrt(L s''_max / a))``. On a circle the centripetal part, at
+most ``v^2 / r``, comes on top of the tangential limit.
 
 Units: task coordinates [m] (point coordinates); time [s].
 """
@@ -25,22 +26,9 @@ import math
 import numpy as np
 
 from pkm_dyn.trajectory import TaskSamples
+from pkm_dyn.trajectory.laws import MotionLaw
 
 from .study import Motion
-
-#: (peak ds/dtau, peak d2s/dtau2) of each law
-LAW_PEAKS = {"cycloidal": (2.0, 2.0 * math.pi), "quintic": (15.0 / 8.0, 10.0 / math.sqrt(3.0))}
-
-
-def progress(law: str, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """s, ds/dtau, d2s/dtau2 of ``law`` at ``tau`` in [0, 1] (dimensionless)."""
-    u = np.clip(np.asarray(tau, dtype=float), 0.0, 1.0)
-    if law == "cycloidal":
-        w = 2.0 * math.pi
-        return u - np.sin(w * u) / w, 1.0 - np.cos(w * u), w * np.sin(w * u)
-    if law == "quintic":
-        return u**3 * (10.0 - 15.0 * u + 6.0 * u**2), 30.0 * u**2 * (1.0 - u) ** 2, 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u)
-    raise ValueError(f"unknown law {law!r}")
 
 
 def path_length_m(motion: Motion) -> float:
@@ -50,19 +38,26 @@ def path_length_m(motion: Motion) -> float:
     return 2.0 * math.pi * float(motion.radius_m)
 
 
-def duration_s(motion: Motion) -> float:
-    """The shortest duration [s] within the speed and path-acceleration limits (module docstring)."""
-    peak_v, peak_a = LAW_PEAKS[motion.law]
+def motion_law(motion: Motion) -> MotionLaw:
+    """The progress law of ``motion`` with the shortest duration within its limits (module docstring)."""
     L = path_length_m(motion)
-    return max(L * peak_v / motion.speed_m_s, math.sqrt(L * peak_a / motion.acceleration_m_s2))
+    jerk = None if motion.jerk_m_s3 is None else motion.jerk_m_s3 / L
+    return MotionLaw.within_limits(motion.law, velocity=motion.speed_m_s / L,
+                                   acceleration=motion.acceleration_m_s2 / L, jerk=jerk)
+
+
+def duration_s(motion: Motion) -> float:
+    """The shortest duration [s] within the speed, path-acceleration (and jerk) limits."""
+    return motion_law(motion).duration_s
 
 
 def family_samples(motion: Motion, start: tuple[float, ...], axes: tuple[int, int], samples: int) -> TaskSamples:
     """The motion from grid point ``start`` (f task coordinates [m]) at ``samples`` evenly spaced times."""
-    T = duration_s(motion)
+    law = motion_law(motion)
+    T = law.duration_s
     t = np.linspace(0.0, T, int(samples))
-    s, ds, dds = progress(motion.law, t / T)
-    s_t, v_t, a_t = s, ds / T, dds / T**2  # progress and its time derivatives [1, 1/s, 1/s^2]
+    p_t = law.progress(t)
+    s_t, v_t, a_t = p_t.position, p_t.velocity, p_t.acceleration  # progress and its time derivatives [1, 1/s, 1/s^2]
     p = np.asarray(start, dtype=float)
     n, f = t.shape[0], p.shape[0]
     if motion.type == "move":

@@ -16,7 +16,8 @@ A study (YAML) names a description and varies two things; every combination is o
   ``grid: {center: [f task coordinates], axes: [a, b], ranges: [{start, stop, count}, {...}]}``
   (the two task coordinates ``a`` and ``b`` step over the ranges, the others stay at
   ``center``), and ``motion: {type: circle | move, law: cycloidal | quintic, speed_m_s,
-  acceleration_m_s2, radius_m (circle) | displacement_m (move, f values)}`` (see
+  acceleration_m_s2, radius_m (circle) | displacement_m (move, f values)}`` (law also
+  ``trapezoidal`` or ``s_curve``, the latter with ``jerk_m_s3``; see
   :mod:`pkm_dyn.sweep.families`).
 
 Optional ``name``, ``level`` (``exact`` default, or ``paper``), ``samples`` per case (default
@@ -72,6 +73,7 @@ class Motion:
     acceleration_m_s2: float
     radius_m: float | None = None
     displacement_m: tuple[float, ...] | None = None
+    jerk_m_s3: float | None = None
 
 
 @dataclass(frozen=True)
@@ -147,6 +149,8 @@ def _schema_message(error: jsonschema.ValidationError) -> str:
     if error.validator == "required":
         return f"{where}: {error.message}"
     if error.validator == "not":
+        if isinstance(error.instance, dict) and error.instance.get("law") == "trapezoidal":
+            return f"{where}.jerk_m_s3: a trapezoidal law has no jerk limit (its jerk is impulsive); use s_curve"
         return f"{where}: give radius_m for a circle and displacement_m for a move, not both"
     return f"{where}: {error.message}"
 
@@ -203,7 +207,8 @@ def load_study(path: str | Path) -> Study:
     motion = Motion(type=m["type"], law=m["law"], speed_m_s=float(m["speed_m_s"]),
                     acceleration_m_s2=float(m["acceleration_m_s2"]),
                     radius_m=float(m["radius_m"]) if "radius_m" in m else None,
-                    displacement_m=tuple(float(v) for v in m["displacement_m"]) if "displacement_m" in m else None)
+                    displacement_m=tuple(float(v) for v in m["displacement_m"]) if "displacement_m" in m else None,
+                    jerk_m_s3=float(m["jerk_m_s3"]) if "jerk_m_s3" in m else None)
     description = str(data["description"])
     candidate = path.parent / description
     if candidate.exists():
