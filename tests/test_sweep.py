@@ -161,6 +161,9 @@ def test_families_respect_their_limits_and_start_at_the_grid_point():
         assert task.position[-1] == pytest.approx([0.3, 0.0, 0.7], abs=1e-12)
         assert np.abs(task.velocity[:, 0]).max() == pytest.approx(0.5, rel=1e-3)
         assert np.abs(task.acceleration[:, 0]).max() <= 2.0 * (1 + 1e-9)
+        if jerk is not None:  # the s_curve's jerk phases run at the limit (acceleration piecewise linear)
+            da = np.diff(task.acceleration[:, 0]) / np.diff(task.time_s)
+            assert np.abs(da).max() == pytest.approx(jerk, rel=1e-6)
 
 
 BAD_STUDIES = {
