@@ -18,7 +18,7 @@ import numpy as np
 from ..errors import DescriptionError, PkmDynError
 from .catalog import find_description, looks_like_name
 from .loads import ExternalLoads, parse_payload, parse_process_wrench, parse_transmissions
-from .model import Closure, Description, Joint, Limb, Link, TaskCoordinate, VirtualJoint
+from .model import EULER_SEQUENCES, Closure, Description, Joint, Limb, Link, TaskCoordinate, VirtualJoint
 from .safe_yaml import read_yaml
 from .schema import check_sidecar
 from .transforms import rotation_log
@@ -112,6 +112,36 @@ def _read_sidecar(path: Path) -> dict:
     check_no_placeholder(str(path), document.data)  # a `pkm-dyn init` skeleton not filled in: say so first
     check_sidecar(document.data, str(path), document.positions)
     return dict(document.data)
+
+
+#: Keys of a task coordinate entry, by its ``type`` (README, "Task coordinates").
+TASK_KEYS = {
+    "position": {"name", "type", "frame", "axis"},
+    "rotation": {"name", "type", "frame", "axis"},
+    "euler": {"name", "type", "frame", "sequence", "index"},
+}
+
+
+def _task_coordinate(source: str, item: dict, name: str, frame: str) -> TaskCoordinate:
+    """One ``task_coordinates`` entry (its ``frame`` already checked to be on the platform)."""
+    kind = item.get("type", "position")
+    if kind not in TASK_KEYS:
+        raise DescriptionError(source, f"task coordinate {name!r}: unknown type {kind!r} (use one of {sorted(TASK_KEYS)})")
+    unknown = sorted(set(item) - TASK_KEYS[kind])
+    if unknown:
+        raise DescriptionError(source, f"task coordinate {name!r} (type {kind}): unknown key(s) {unknown}; "
+                                       f"known keys: {sorted(TASK_KEYS[kind])}")
+    if kind != "euler":
+        axis = _unit(source, item.get("axis"), f"task coordinate {name!r} axis")
+        return TaskCoordinate(name=name, frame=frame, axis_K=axis, kind=kind)
+    sequence = item.get("sequence")
+    if sequence not in EULER_SEQUENCES:
+        raise DescriptionError(source, f"task coordinate {name!r}: sequence {sequence!r} is not one of {list(EULER_SEQUENCES)} "
+                                       "(intrinsic axes, e.g. ZYX = yaw, pitch, roll)")
+    index = item.get("index")
+    if isinstance(index, bool) or index not in (0, 1, 2):
+        raise DescriptionError(source, f"task coordinate {name!r}: index {index!r} must be 0, 1 or 2 (the angle of {sequence})")
+    return TaskCoordinate(name=name, frame=frame, axis_K=np.zeros(3), kind="euler", sequence=sequence, index=index)
 
 
 def load_description(spec: str | Path, *, check_home: bool = True) -> Description:
@@ -317,7 +347,7 @@ def load_description(spec: str | Path, *, check_home: bool = True) -> Descriptio
         frame = need_link(item.get("frame", reference_frame), f"task coordinate {tname!r} frame")
         if body_of(frame) != platform_body:
             raise DescriptionError(sc, f"task coordinate {tname!r}: frame {frame!r} is not on the platform")
-        tasks.append(TaskCoordinate(name=tname, frame=frame, axis_K=_unit(sc, item.get("axis"), f"task coordinate {tname!r} axis")))
+        tasks.append(_task_coordinate(sc, item, tname, frame))
     if len(tasks) != f:
         raise DescriptionError(sc, f"{len(tasks)} task coordinates for {f} actuated joints; they must be equal in number")
 

@@ -169,19 +169,74 @@ class Limb:
         return len(self.tree_joints) + self.cut_joint_count + len(self.virtual_joints)
 
 
+TaskKind = Literal["position", "rotation", "euler"]
+
+#: The Euler / Tait-Bryan sequences of an ``euler`` task coordinate (intrinsic: rotating axes).
+TAIT_BRYAN_SEQUENCES = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
+PROPER_EULER_SEQUENCES = ("XYX", "XZX", "YXY", "YZY", "ZXZ", "ZYZ")
+EULER_SEQUENCES = TAIT_BRYAN_SEQUENCES + PROPER_EULER_SEQUENCES
+
+#: Smallest accepted ``|cos(angle 1)|`` (Tait-Bryan) or ``|sin(angle 1)|`` (proper Euler) of an
+#: ``euler`` task coordinate's sequence at a solved pose. The map from the angle rates to the
+#: angular velocity has determinant exactly that value, so the rates (and the task rows of both
+#: solvers) grow as its inverse: at 1e-2 (0.57 deg from gimbal lock) a unit angular velocity
+#: already needs angle rates of ~100 rad/s, and the two outer angles are nearly one. Both solvers
+#: refuse poses closer to the singularity with a ``SingularityError`` naming the sample.
+EULER_SINGULARITY_MARGIN = 1e-2
+
+#: Largest accepted rotation angle ``|phi|`` [rad] at a solved pose of a description with a
+#: ``rotation`` task coordinate: the rotation vector is a chart of SO(3) up to pi, where it jumps
+#: to the antipodal vector; 3.0 rad (172 deg) keeps Newton's iterates clear of the jump.
+ROTATION_MAX_ANGLE_RAD = 3.0
+
+
 @dataclass(frozen=True)
 class TaskCoordinate:
-    """One task coordinate: the projection of a platform frame's origin on a fixed base axis.
+    """One task coordinate of the platform frame ``frame`` (docs: README, "Task coordinates").
 
-    value = ``axis_K . p_frame`` [m], with ``p_frame`` the origin of ``frame`` in the base frame K.
+    Kinds (``kind``), with ``R`` = rotation K <- frame and ``p`` = the frame's origin in K:
+
+    * ``position`` [m]: ``axis_K . p`` (``axis_K`` a unit axis fixed in the base frame K). Its rate
+      is ``axis_K . v_p``.
+    * ``rotation`` [rad]: ``axis_K . phi``, with ``phi = log(R)`` the rotation vector (axis times
+      angle, ``|phi| < pi``) of the frame's orientation relative to K's axes. Because ``R phi =
+      phi``, the components of ``phi`` are the same in K and in the frame's own axes: an axis
+      "fixed in the base" and one "fixed in the platform" with the same components define the
+      same coordinate. The rate is ``axis . J_l(phi)^-1 omega`` (``J_l`` the left Jacobian of
+      SO(3), ``omega`` the angular velocity in K), which is exactly ``axis . omega`` whenever
+      ``phi`` is parallel to ``axis`` (at the zero orientation and along any rotation about
+      ``axis``): no function of R has the rate ``axis . omega`` for every motion, because the
+      angular velocity is not the derivative of any coordinates of SO(3). Three of them (axes
+      x, y, z) are the exponential coordinates, valid up to ``ROTATION_MAX_ANGLE_RAD``.
+    * ``euler`` [rad]: angle ``index`` (0, 1 or 2) of the intrinsic sequence ``sequence`` (e.g.
+      ``ZYX``: ``R = Rz(a0) Ry(a1) Rx(a2)``, the URDF's yaw, pitch, roll), with a0, a2 in
+      (-pi, pi] and a1 in [-pi/2, pi/2] (Tait-Bryan) or [0, pi] (proper Euler, e.g. ``ZXZ``).
+      Singular where ``cos a1 = 0`` (Tait-Bryan) or ``sin a1 = 0`` (proper Euler): poses within
+      ``EULER_SINGULARITY_MARGIN`` are refused. ``axis_K`` is unused (zero).
     """
 
     name: str
     frame: str
     axis_K: np.ndarray
+    kind: TaskKind = "position"
+    sequence: str = ""
+    index: int = -1
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "axis_K", _frozen_array(self.axis_K, (3,)))
+        if self.kind == "euler" and (self.sequence not in EULER_SEQUENCES or self.index not in (0, 1, 2)):
+            raise ValueError(f"euler task coordinate needs a sequence in {EULER_SEQUENCES} and index 0-2")
+
+    @property
+    def unit(self) -> str:
+        """Unit of the coordinate: ``m`` for a position, ``rad`` for an angle."""
+        return "m" if self.kind == "position" else "rad"
+
+    @property
+    def periodic(self) -> bool:
+        """The coordinate is an angle defined modulo 2 pi (the outer angles of an Euler sequence):
+        residuals of it are wrapped into (-pi, pi]."""
+        return self.kind == "euler" and self.index != 1
 
 
 @dataclass(frozen=True)

@@ -4,11 +4,12 @@ Unknowns: the tree configuration q (velocity v, acceleration a). Equations, stac
 kinematic matrix ``K = [J; J_t]`` ((m + f) x nv):
 
 * positions: the closure errors ``c(q) = 0`` (m rows) and the task residuals
-  ``axis_K . p_frame(q) - x = 0`` (f rows), solved by Newton with least-squares steps
+  ``value(q) - x = 0`` (f rows; a position ``axis_K . p_frame`` [m] or an angle of the frame
+  [rad], :mod:`.task`), solved by Newton with least-squares steps
   ``dq = -K^+ (c; t - x)``, ``q <- integrate(q, dq)``;
 * velocities: ``J v = 0`` and ``J_t v = xdot``;
 * accelerations: ``J a + gamma = 0`` and ``J_t a + drift_t = xddot``, with ``gamma`` and the task
-  drift (the classical acceleration of the task frames' origins at ``a = 0``) from
+  drift (the task accelerations at ``a = 0``, from the frames' classical accelerations) from
   ``forwardKinematics(q, v, 0)``.
 
 With redundant closure rows (the shared-frame TriMule) K has more rows than columns but full
@@ -16,7 +17,7 @@ column rank; the systems are consistent and the least-squares solution is exact.
 column rank is a singular pose: the task coordinates no longer fix the mechanism.
 
 Units: q and v per joint type [rad, m], [rad/s, m/s]; residuals in the units of their rows
-(closure rows [m] for points, [m, rad] for welds; task rows [m]).
+(closure rows [m] for points, [m, rad] for welds; task rows [m] or [rad]).
 
 Every sample's residuals are checked against floors (:data:`POSITION_FLOOR`,
 :data:`VELOCITY_FLOOR`, :data:`ACCELERATION_FLOOR`); the rate floors scale with the motion (see
@@ -32,6 +33,7 @@ import pinocchio as pin
 
 from ..errors import KinematicsError, SingularityError, WorkspaceError
 from .model import ClosedLoopModel, closure_errors, extracted
+from .task import TaskFunctions
 
 #: Bound on the condition number of K and of the force matrix [S J^T] [-]. A solve with
 #: condition number kappa keeps about 16 - log10(kappa) significant digits of the double
@@ -91,7 +93,7 @@ class SampleKinematics:
         position_residual, velocity_residual, acceleration_residual: max |closure row| of
             ``c(q)``, ``J v`` and ``J a + gamma`` (re-evaluated by Pinocchio after the solve).
         task_position_residual, task_velocity_residual, task_acceleration_residual: max |task
-            row| errors [m, m/s, m/s^2].
+            row| errors [m or rad, /s, /s^2].
         condition_number: condition number of K at q.
     """
 
@@ -152,22 +154,30 @@ class KinematicsWorkspace:
         self.frames = tuple(dict.fromkeys(clm.task_frame_ids))
         self.task_frame_slot = np.array([self.frames.index(fid) for fid in clm.task_frame_ids], dtype=int)
         self.axes = clm.task_axes_K
+        self.task_functions = TaskFunctions(clm.description.task_coordinates)
         self.K = np.zeros((self.m + clm.dof, self.nv))
         self.LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
     # ---- positions -------------------------------------------------------------------------
+    def _task_placements(self) -> list[pin.SE3]:
+        """Each task coordinate's frame placement at the current ``data.oMi``."""
+        placements = [pin.updateFramePlacement(self.model, self.data, fid) for fid in self.frames]
+        return [placements[slot] for slot in self.task_frame_slot]
+
     def _task_positions(self) -> np.ndarray:
-        """Task coordinates ``axis_K . p_frame`` [m] at the current ``data.oMi``."""
-        points = np.array([pin.updateFramePlacement(self.model, self.data, fid).translation for fid in self.frames])
-        return np.einsum("ij,ij->i", self.axes, points[self.task_frame_slot])
+        """Task coordinates [m, rad] at the current ``data.oMi``."""
+        return self.task_functions.values(self._task_placements())
+
+    def _task_residuals(self, x: np.ndarray) -> np.ndarray:
+        """Task coordinates minus ``x`` [m, rad] (periodic angles wrapped) at ``data.oMi``."""
+        return self.task_functions.residuals(self._task_placements(), x)
 
     def _fill_K(self) -> np.ndarray:
         """K = [J; J_t] at the configuration of the last ``computeJointJacobians`` + ``calc``."""
         K = self.K
         K[: self.m] = pin.getConstraintsJacobian(self.model, self.data, self.clm.constraint_models, self.cdatas)
-        jac = [pin.getFrameJacobian(self.model, self.data, fid, self.LWA)[:3] for fid in self.frames]
-        for row, slot in enumerate(self.task_frame_slot):
-            K[self.m + row] = self.axes[row] @ jac[slot]
+        jac = [pin.getFrameJacobian(self.model, self.data, fid, self.LWA) for fid in self.frames]
+        K[self.m:] = self.task_functions.jacobian_rows(self._task_placements(), [jac[s] for s in self.task_frame_slot])
         return K
 
     def _factor(self, sample: int, time_s: float, stage: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
@@ -183,7 +193,7 @@ class KinematicsWorkspace:
         return U, s, Vt, cond
 
     def task_values(self, q: np.ndarray) -> np.ndarray:
-        """Task coordinates at ``q`` [m]."""
+        """Task coordinates at ``q`` [m, rad]."""
         pin.forwardKinematics(self.model, self.data, q)
         return self._task_positions()
 
@@ -195,7 +205,7 @@ class KinematicsWorkspace:
         residual = np.inf
         for iteration in range(NEWTON_MAX_ITERATIONS + 1):
             pin.computeJointJacobians(model, data, q)
-            phi = np.concatenate([closure_errors(model, data, self.cms, self.cds), self._task_positions() - x])
+            phi = np.concatenate([closure_errors(model, data, self.cms, self.cds), self._task_residuals(x)])
             residual = _max_abs(phi)
             self._fill_K()
             if residual < NEWTON_TOLERANCE or not residual < NEWTON_DIVERGENCE or iteration == NEWTON_MAX_ITERATIONS:
@@ -279,8 +289,10 @@ class KinematicsWorkspace:
         model, data, m = self.model, self.data, self.m
         q, iterations = self.solve_positions(q_guess, x, sample, time_s, q_from=q_from, x_from=x_from)
         self.check_limits(q, sample, time_s)
+        placements = self._task_placements()
+        self.task_functions.check_pose(placements, sample, time_s)
         position_residual = _max_abs(np.concatenate([cd.constraint_position_error for cd in self.cds])) if m else 0.0
-        task_position_residual = _max_abs(self._task_positions() - x)
+        task_position_residual = _max_abs(self.task_functions.residuals(placements, x))
         J = self.K[:m].copy()
         U, s, Vt, cond = self._factor(sample, time_s, "at the solution")
 
@@ -294,19 +306,21 @@ class KinematicsWorkspace:
             cm.calc(model, data, cd)
         velocity_error = np.concatenate([cd.constraint_velocity_error for cd in self.cds]) if m else np.zeros(0)
         gamma = np.concatenate([cd.constraint_acceleration_error for cd in self.cds]) if m else np.zeros(0)
-        task_v = np.array([pin.getFrameVelocity(model, data, fid, self.LWA).linear for fid in self.frames])
-        drift = np.array([pin.getFrameClassicalAcceleration(model, data, fid, self.LWA).linear for fid in self.frames])
         slot = self.task_frame_slot
-        task_velocity_residual = _max_abs(np.einsum("ij,ij->i", self.axes, task_v[slot]) - xd)
-        drift_t = np.einsum("ij,ij->i", self.axes, drift[slot])
+        tf = self.task_functions
+        task_v = [pin.getFrameVelocity(model, data, fid, self.LWA) for fid in self.frames]
+        task_v = [task_v[s] for s in slot]
+        drift = [pin.getFrameClassicalAcceleration(model, data, fid, self.LWA) for fid in self.frames]
+        task_velocity_residual = _max_abs(tf.rates(placements, task_v) - xd)
+        drift_t = tf.accelerations(placements, task_v, [drift[s] for s in slot])
 
         a = lsq(np.concatenate([-gamma, xdd - drift_t]))
         pin.forwardKinematics(model, data, q, v, a)
         for cm, cd in zip(self.cms, self.cds):
             cm.calc(model, data, cd)
         acceleration_error = np.concatenate([cd.constraint_acceleration_error for cd in self.cds]) if m else np.zeros(0)
-        task_acc = np.array([pin.getFrameClassicalAcceleration(model, data, fid, self.LWA).linear for fid in self.frames])
-        task_acceleration_residual = _max_abs(np.einsum("ij,ij->i", self.axes, task_acc[slot]) - xdd)
+        task_acc = [pin.getFrameClassicalAcceleration(model, data, fid, self.LWA) for fid in self.frames]
+        task_acceleration_residual = _max_abs(tf.accelerations(placements, task_v, [task_acc[s] for s in slot]) - xdd)
         result = SampleKinematics(
             q=q, v=v, a=a, J=J, iterations=iterations,
             position_residual=position_residual, velocity_residual=_max_abs(velocity_error),
@@ -326,11 +340,11 @@ class KinematicsWorkspace:
         floor_v, floor_a = rate_floors(k.v, k.a)
         checks = (
             ("closure position", k.position_residual, POSITION_FLOOR, "m, rad"),
-            ("task position", k.task_position_residual, POSITION_FLOOR, "m"),
+            ("task position", k.task_position_residual, POSITION_FLOOR, "m, rad"),
             ("closure velocity |J v|", k.velocity_residual, floor_v, "m/s, rad/s"),
-            ("task velocity", k.task_velocity_residual, floor_v, "m/s"),
+            ("task velocity", k.task_velocity_residual, floor_v, "m/s, rad/s"),
             ("closure acceleration |J a + gamma|", k.acceleration_residual, floor_a, "m/s^2, rad/s^2"),
-            ("task acceleration", k.task_acceleration_residual, floor_a, "m/s^2"),
+            ("task acceleration", k.task_acceleration_residual, floor_a, "m/s^2, rad/s^2"),
         )
         for what, value, floor, unit in checks:
             if not value < floor:

@@ -16,7 +16,7 @@ from ..results import ForceSeries, write_csv
 #: units of the residual columns (weld closures mix translation and rotation rows)
 RESIDUAL_UNITS = {
     "closure_position": "m, rad", "closure_velocity": "m/s, rad/s", "closure_acceleration": "m/s^2, rad/s^2",
-    "task_position": "m", "task_velocity": "m/s", "task_acceleration": "m/s^2", "kkt": "N, N m",
+    "task_position": "m, rad", "task_velocity": "m/s, rad/s", "task_acceleration": "m/s^2, rad/s^2", "kkt": "N, N m",
     "fext": "N, N m", "newton_iterations": "-", "condition_kinematics": "-", "condition_dynamics": "-",
 }
 _RATE_SUFFIX = {"rad": ("rad", "rad/s", "rad/s^2"), "m": ("m", "m/s", "m/s^2")}
@@ -30,7 +30,7 @@ class Residuals:
         closure_position: max |closure error| after Newton [m; rad for weld rotations].
         closure_velocity: max |J v| [m/s; rad/s].
         closure_acceleration: max |J a + gamma| [m/s^2; rad/s^2].
-        task_position, task_velocity, task_acceleration: max |task row error| [m, m/s, m/s^2].
+        task_position, task_velocity, task_acceleration: max |task row error| [m or rad, /s, /s^2].
         kkt: max |[S J^T][F_a; lambda] - rnea(q, v, a)| [N, N m].
         fext: max |rnea(q, v, a, fext(lambda)) - S F_a| [N, N m].
         newton_iterations: Newton iterations of each sample.

@@ -23,6 +23,7 @@ import numpy as np
 
 from ..description import Description, depth_first_joints
 from .algebra import skew
+from .task import TaskRows, compile_tasks
 
 ChainKind = Literal["tree", "cut", "virtual"]
 
@@ -131,8 +132,11 @@ class ScrewModel:
     platform_body_link: int
     #: (type, link index of frame1, link index of frame2, name) for every closure
     closures: tuple[tuple[str, int, int, str], ...]
+    #: link index and axis in K of each task coordinate (the axis is zero for an Euler angle)
     task_links: np.ndarray
     task_axes_K: np.ndarray
+    #: the task coordinates, compiled (kinds, Euler sequences; :mod:`.task`)
+    tasks: TaskRows
     limbs: tuple[LimbChain, ...]
     bodies: tuple[Body, ...]
     #: (limb index, chain index) of each actuated joint, in the order of F_a
@@ -266,6 +270,7 @@ def compile_description(description: Description) -> ScrewModel:
         closures=closures,
         task_links=_frozen(task_links),
         task_axes_K=_frozen(task_axes),
+        tasks=compile_tasks(desc, index),
         limbs=tuple(limbs),
         bodies=tuple(bodies),
         actuated=tuple(actuated_at[name] for name in desc.actuated_joints),

@@ -26,6 +26,7 @@ from ..errors import DescriptionError, SingularityError
 from .algebra import adjoint, lie_bracket, normalize_wrench, prismatic_twist, revolute_twist, unit_force
 from .chains import PLATFORM, Body, ScrewModel
 from .position import link_placements
+from .task import angular_drift, task_rate_rows
 
 #: Largest condition number (2-norm, SI units) accepted for ``J_i``, ``W`` and the task
 #: matrix. Double precision carries ~16 digits and a solve loses about log10(cond) of them:
@@ -49,9 +50,10 @@ class Configuration:
         A_diag: the diagonal of ``A``, ``w_k . $k`` (N, 6).
         W_invT_A: ``W^-T A`` (N, 6, 6) (= ``T_p`` in K').
         P: ``P_i = J_i^-1 W^-T A`` per limb (N, 6, 6).
-        task_matrix: rows = the task coordinates' unit forces (through each task frame's
-            origin, along its axis) then the constraint wrenches (N, 6, 6): ``task_matrix $t =
-            (xdot; 0)``.
+        task_matrix: rows = the task coordinates' rate rows as wrenches (a position: the unit
+            force through the task frame's origin along its axis; an angle ``xdot = ang .
+            omega``: the couple ``(0; ang)``, :mod:`.task`) then the constraint wrenches
+            (N, 6, 6): ``task_matrix $t = (xdot; 0)``.
         condition_W, condition_J (N, limbs), condition_task: 2-norm condition numbers (the
             last NaN when the task matrix is not used).
     """
@@ -276,8 +278,9 @@ def configuration(model: ScrewModel, joint_positions: np.ndarray, time_s: np.nda
     W_invT_A = np.linalg.inv(np.swapaxes(W, -1, -2)) * A_diag[:, None, :]
     P = tuple(Ji_inv @ W_invT_A for Ji_inv in J_inv)
     f = model.dof
-    task_rows = unit_force(np.broadcast_to(model.task_axes_K, (q.shape[0], f, 3)), p[:, model.task_links],
-                           A_point_K[:, None, :])
+    lin, ang = task_rate_rows(model.tasks, R)
+    task_rows = unit_force(lin, p[:, model.task_links], A_point_K[:, None, :])
+    task_rows[..., 3:] += ang
     task_matrix = np.concatenate([task_rows, np.swapaxes(W[:, :, f:], -1, -2)], axis=1)
     if not use_task:
         condition_task = np.full(q.shape[0], np.nan)
@@ -306,12 +309,14 @@ def _finish(model: ScrewModel, config: Configuration, twist: np.ndarray, acceler
 
 def motion_from_task(model: ScrewModel, config: Configuration, task_velocity: np.ndarray,
                      task_acceleration: np.ndarray) -> Motion:
-    r"""Platform twist and accelerator from the task velocity (N, f) [m/s] and acceleration
-    (N, f) [m/s^2], then every limb's joint rates and accelerations (Eq. 1).
+    r"""Platform twist and accelerator from the task velocity (N, f) [m/s, rad/s] and
+    acceleration (N, f) [m/s^2, rad/s^2], then every limb's joint rates and accelerations (Eq. 1).
 
-    Twist: task rows ``axis . (v_A + w x (p_k - A)) = xdot_k`` and constraint rows
-    ``w_c . $t = 0``. Accelerator: task rows from the classical acceleration of each task point,
-    ``axis . (Acc_v + wdot x r_k) = xddot_k - axis . (w x v_A + w x (w x r_k))``, and constraint
+    Twist: task rows ``axis . (v_A + w x (p_k - A)) = xdot_k`` (positions), ``ang_k . w =
+    xdot_k`` (angles, :mod:`.task`) and constraint rows ``w_c . $t = 0``. Accelerator: task rows
+    from the classical acceleration of each task point, ``axis . (Acc_v + wdot x r_k) = xddot_k -
+    axis . (w x v_A + w x (w x r_k))``, or of each angle, ``ang_k . wdot = xddot_k - drift_k(w)``
+    (:func:`.task.angular_drift`), and constraint
     rows ``w_c . Acc = b_c = w_c . (thetadot^T H thetadot)`` of the constraint's limb.
     """
     f = model.dof
@@ -326,7 +331,9 @@ def motion_from_task(model: ScrewModel, config: Configuration, task_velocity: np
     w_b = w[:, None, :]
     classical = np.cross(w, v)[:, None, :] + np.cross(w_b, np.cross(w_b, lever))
     rhs = np.zeros((n, 6))
-    rhs[:, :f] = task_acceleration - np.einsum("ki,nki->nk", model.task_axes_K, classical)
+    lin, _ = task_rate_rows(model.tasks, config.link_R)
+    rhs[:, :f] = (task_acceleration - np.einsum("nki,nki->nk", lin, classical)
+                  - angular_drift(model.tasks, config.link_R, w))
     for row, (li, _) in enumerate(model.virtual):
         rhs[:, f + row] = np.einsum("ni,ni->n", config.W[:, :, f + row], terms[li][:, 6])
     accelerator = np.linalg.solve(config.task_matrix, rhs[..., None])[..., 0]

@@ -4,7 +4,8 @@ generic numeric inverse position problem.
 Unknowns: the positions of every moving tree joint (``Description.joint_order``). Equations:
 every closure's residual (``point``: position of ``frame1`` minus position of ``frame2`` in K
 [m]; ``weld``: that plus the rotation vector of ``R_1^T R_2`` [rad]) and every task residual
-``axis_K . p_frame - x`` [m]. Newton (least-squares steps, so redundant closure rows, as in the
+``value - x`` of :mod:`.task` (``axis_K . p_frame`` [m] for a position, an angle [rad] for a
+rotation or Euler coordinate, periodic angles wrapped into (-pi, pi]). Newton (least-squares steps, so redundant closure rows, as in the
 shared-frame TriMule, are fine) is tracked along the trajectory from the description's home: a
 sequential pass with a tangent predictor on a coarse subset of the samples, then a batched
 Newton refinement of every other sample from cubic Hermite guesses. Every accepted step passes
@@ -24,6 +25,7 @@ import numpy as np
 from ..errors import WorkspaceError
 from ..trajectory import TaskSamples
 from .chains import ScrewModel
+from .task import check_task_poses, task_rate_rows, task_residuals, task_values
 
 #: Residual below which a Newton iterate is an assembly, and the floor every solved sample must
 #: meet [m, rad]: the Pinocchio side's position floor (1e-12 m), so that the two solvers are
@@ -131,13 +133,13 @@ def rotation_vectors(R: np.ndarray) -> np.ndarray:
 
 
 def residuals(model: ScrewModel, R: np.ndarray, p: np.ndarray, task_m: np.ndarray) -> np.ndarray:
-    """Closure rows then task rows (N, m) [m, rad] for target task coordinates (N, f) [m]."""
+    """Closure rows then task rows (N, m) [m, rad] for target task coordinates (N, f) [m, rad]."""
     rows = []
     for ctype, i1, i2, _ in model.closures:
         rows.append(p[:, i1] - p[:, i2])
         if ctype == "weld":
             rows.append(rotation_vectors(np.swapaxes(R[:, i1], -1, -2) @ R[:, i2]))
-    rows.append(np.einsum("nki,ki->nk", p[:, model.task_links], model.task_axes_K) - task_m)
+    rows.append(task_residuals(model.tasks, R, p, task_m))
     return np.concatenate(rows, axis=1)
 
 
@@ -161,8 +163,10 @@ def residual_jacobian(model: ScrewModel, R: np.ndarray, p: np.ndarray) -> np.nda
         rows.append(point_rows(i1) - point_rows(i2))
         if ctype == "weld":
             rows.append(np.swapaxes(R[:, i1], -1, -2) @ (angular_rows(i2) - angular_rows(i1)))
-    for link, axis in zip(model.task_links, model.task_axes_K):
-        rows.append(np.einsum("i,nij->nj", axis, point_rows(int(link)))[:, None, :])
+    lin, ang = task_rate_rows(model.tasks, R)
+    for k, link in enumerate(model.task_links):
+        rows.append((np.einsum("ni,nij->nj", lin[:, k], point_rows(int(link)))
+                     + np.einsum("ni,nij->nj", ang[:, k], angular_rows(int(link))))[:, None, :])
     return np.concatenate(rows, axis=1)
 
 
@@ -196,7 +200,7 @@ def _newton(model: ScrewModel, q: np.ndarray, task_m: np.ndarray) -> tuple[np.nd
 
 def joint_rates_from_task(model: ScrewModel, q: np.ndarray, task_velocity: np.ndarray) -> np.ndarray:
     """Tree joint rates (N, n) [rad/s, m/s] that keep the closures and move the task coordinates
-    at ``task_velocity`` (N, f) [m/s]: ``d(residual)/dq qdot = (0; xdot)`` (used as predictor)."""
+    at ``task_velocity`` (N, f) [m/s, rad/s]: ``d(residual)/dq qdot = (0; xdot)`` (used as predictor)."""
     R, p = link_placements(model, q)
     J = residual_jacobian(model, R, p)
     rhs = np.zeros(J.shape[:2])
@@ -279,8 +283,8 @@ def check_joint_limits(model: ScrewModel, q: np.ndarray, time_s: np.ndarray) -> 
 
 def position_residuals(model: ScrewModel, q: np.ndarray, task_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Largest |closure residual| (N,) [m; rad for weld rotation rows] and largest |task
-    residual| (N,) [m] per sample at tree joint positions ``q`` (N, n) for task positions
-    ``task_m`` (N, f) [m]."""
+    residual| (N,) [m, rad] per sample at tree joint positions ``q`` (N, n) for task positions
+    ``task_m`` (N, f) [m, rad]."""
     R, p = link_placements(model, q)
     r = np.abs(residuals(model, R, p, task_m))
     f = task_m.shape[1]
@@ -291,7 +295,7 @@ def position_residuals(model: ScrewModel, q: np.ndarray, task_m: np.ndarray) -> 
 def velocity_residuals(model: ScrewModel, q: np.ndarray, qdot: np.ndarray,
                        task_velocity: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
     """Twist-level consistency per sample: largest |closure velocity| (N,) [m/s; rad/s for weld
-    rotation rows], ``d(closure)/dq qdot``, and largest |task velocity error| (N,) [m/s],
+    rotation rows], ``d(closure)/dq qdot``, and largest |task velocity error| (N,) [m/s, rad/s],
     ``d(task)/dq qdot - xdot`` (NaN when ``task_velocity`` is None), for tree joint positions
     ``q`` and rates ``qdot`` (N, n)."""
     R, p = link_placements(model, q)
@@ -313,7 +317,7 @@ def check_residuals(closure: np.ndarray, task: np.ndarray, time_s: np.ndarray) -
         raise WorkspaceError(
             k, float(time_s[k]),
             f"the position analysis did not close: closure residual {closure[k]:.3e} (m, rad), task residual "
-            f"{task[k]:.3e} m, above {RESIDUAL_TOL:.0e}",
+            f"{task[k]:.3e} (m, rad), above {RESIDUAL_TOL:.0e}",
         )
 
 
@@ -350,7 +354,7 @@ def solve_positions(model: ScrewModel, samples: TaskSamples,
     # --- first sample: from home along the straight task-space path (pseudo-time 1 s) ----------
     home = model.description.home_vector()
     R0, p0 = link_placements(model, home[None, :])
-    x_home = np.einsum("ki,ki->k", p0[0, model.task_links], model.task_axes_K)
+    x_home = task_values(model.tasks, R0, p0)[0]
     # the loader accepts a home closed to HOME_CLOSURE_TOL (1e-6); close it to RESIDUAL_TOL at its
     # own task position first, or the branch check would take that gap for a jump off the branch
     closed, converged, _ = _newton(model, home[None, :], x_home[None, :])
@@ -421,6 +425,7 @@ def solve_positions(model: ScrewModel, samples: TaskSamples,
 
     check_residuals(*position_residuals(model, q, x), t)
     check_joint_limits(model, q, t)
+    check_task_poses(model.tasks, link_placements(model, q)[0], t)
     return q
 
 

@@ -1,0 +1,207 @@
+r"""Task coordinates on the Pinocchio model: values, Jacobian rows, rates and accelerations of the
+three kinds of :class:`~pkm_dyn.description.TaskCoordinate`, from Pinocchio's frame placements,
+velocities and classical accelerations (``LOCAL_WORLD_ALIGNED``: linear parts of the frame
+origin, angular parts ``omega``, ``omegadot`` in K).
+
+Independent of the screw solver's :mod:`pkm_dyn.screw.task` (which maps the angular velocity
+through the SO(3) Jacobians): every angle here is a function ``F(R)`` of the frame's rotation
+matrix, and its derivatives come by the chain rule through the matrix entries along
+``Rdot = [omega x] R`` and ``Rddot = ([omegadot x] + [omega x]^2) R``. A rate is linear in
+``omega``, so the Jacobian row of an angle is ``(rate(e_x), rate(e_y), rate(e_z))`` applied to
+the frame's angular Jacobian rows.
+
+* ``rotation``: the value is ``axis . pin.log3(R)``. With ``c = (tr R - 1)/2 = cos theta`` and
+  ``w = vee(R - R^T)/2 = sin(theta) n``, ``phi = g(c) w``, ``g(c) = arccos(c) / sqrt(1 - c^2)``
+  (``theta / sin theta``, a power series in ``1 - c`` near the identity), so ``phidot = g' cdot w +
+  g wdot`` and ``phiddot = g'' cdot^2 w + g' cddot w + 2 g' cdot wdot + g wddot``.
+* ``euler``: the sequence's axes are permuted onto the canonical XYZ (Tait-Bryan) or XYX (proper
+  Euler) sequence, ``R' = P^T R P``; each angle is then ``atan2(y, x)``, ``asin(z)`` or
+  ``acos(z)`` of entries of ``R'``, differentiated in closed form.
+
+Units: positions [m], angles [rad]; rates per second, accelerations per second squared.
+"""
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pinocchio as pin
+
+from ..description.model import EULER_SINGULARITY_MARGIN, PROPER_EULER_SEQUENCES, ROTATION_MAX_ANGLE_RAD, TaskCoordinate
+from ..errors import SingularityError
+
+#: Below this ``1 - cos(theta)`` the power series of ``g`` is used (the closed forms of its
+#: derivatives cancel near the identity); the first omitted term there is ~1e-17.
+SERIES_LIMIT = 0.1
+#: ``theta / sin(theta) = sum_n G_n (1 - cos theta)^n``.
+_G_SERIES = (1.0, 1 / 3, 2 / 15, 2 / 35, 8 / 315, 8 / 693, 16 / 3003, 16 / 6435, 128 / 109395, 128 / 230945,
+             256 / 969969, 256 / 2028117, 1024 / 16900975, 1024 / 35102025, 2048 / 145422675, 2048 / 300540195)
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def _vee_antisym(M: np.ndarray) -> np.ndarray:
+    """``vee(M - M^T) / 2``."""
+    return 0.5 * np.array([M[2, 1] - M[1, 2], M[0, 2] - M[2, 0], M[1, 0] - M[0, 1]])
+
+
+def _g(c: float) -> tuple[float, float, float]:
+    """``g(c) = theta / sin theta`` and its first two derivatives with respect to ``c``."""
+    u = 1.0 - c
+    if u < SERIES_LIMIT:
+        g = sum(G * u**n for n, G in enumerate(_G_SERIES))
+        dg = -sum(n * G * u ** (n - 1) for n, G in enumerate(_G_SERIES) if n >= 1)
+        ddg = sum(n * (n - 1) * G * u ** (n - 2) for n, G in enumerate(_G_SERIES) if n >= 2)
+        return g, dg, ddg
+    s2 = 1.0 - c * c
+    g = float(np.arccos(np.clip(c, -1.0, 1.0)) / np.sqrt(s2))
+    dg = (c * g - 1.0) / s2
+    return g, dg, (g + 3.0 * c * dg) / s2
+
+
+def _atan2_derivatives(y: float, x: float, yd: float, xd: float, ydd: float, xdd: float) -> tuple[float, float]:
+    rho = x * x + y * y
+    num = x * yd - y * xd
+    return num / rho, (x * ydd - y * xdd) / rho - num * 2.0 * (x * xd + y * yd) / rho**2
+
+
+class TaskFunctions:
+    """The task coordinates of a description, evaluated on frame placements (``pin.SE3``)."""
+
+    def __init__(self, tasks: Sequence[TaskCoordinate]) -> None:
+        self.tasks = tuple(tasks)
+        self.periodic = np.array([t.periodic for t in self.tasks], dtype=bool)
+        self.permutation: list[np.ndarray | None] = []
+        self.sign: list[float] = []
+        for t in self.tasks:
+            if t.kind != "euler":
+                self.permutation.append(None)
+                self.sign.append(1.0)
+                continue
+            i, j = ("XYZ".index(a) for a in t.sequence[:2])
+            k = 3 - i - j
+            sign = 1.0 if (j - i) % 3 == 1 else -1.0
+            P = np.zeros((3, 3))
+            P[i, 0], P[j, 1], P[k, 2] = 1.0, 1.0, sign  # columns e_i, e_j, sign e_k: det +1
+            self.permutation.append(P)
+            self.sign.append(sign)
+
+    # ---- one angle and its derivatives -----------------------------------------------------
+    def _euler(self, k: int, R: np.ndarray, Rd: np.ndarray, Rdd: np.ndarray) -> tuple[float, float, float]:
+        t, P, sign = self.tasks[k], self.permutation[k], self.sign[k]
+        A, Ad, Add = P.T @ R @ P, P.T @ Rd @ P, P.T @ Rdd @ P
+        proper = t.sequence in PROPER_EULER_SEQUENCES
+        index = t.index
+        if proper:  # canonical R' = Rx(a0) Ry(a1) Rx(a2)
+            if index == 1:
+                value = float(np.arctan2(np.hypot(A[0, 1], A[0, 2]), A[0, 0]))
+                s = np.sin(value)
+                rate = -Ad[0, 0] / s
+                return value, rate, -(Add[0, 0] + rate * rate * np.cos(value)) / s
+            (yi, yj), (xi, xj), xs = (((1, 0), (2, 0), -1.0) if index == 0 else ((0, 1), (0, 2), 1.0))
+        else:  # canonical R' = Rx(a0) Ry(a1) Rz(sign a2)
+            if index == 1:
+                value = float(np.arctan2(A[0, 2], np.hypot(A[0, 0], A[0, 1])))
+                c = np.cos(value)
+                rate = Ad[0, 2] / c
+                return value, rate, (Add[0, 2] + rate * rate * np.sin(value)) / c
+            (yi, yj), (xi, xj), xs = (((1, 2), (2, 2), 1.0) if index == 0 else ((0, 1), (0, 0), 1.0))
+        ys = -1.0 if not proper else 1.0
+        y, yd, ydd = ys * A[yi, yj], ys * Ad[yi, yj], ys * Add[yi, yj]
+        x, xd, xdd = xs * A[xi, xj], xs * Ad[xi, xj], xs * Add[xi, xj]
+        rate, acc = _atan2_derivatives(y, x, yd, xd, ydd, xdd)
+        value = float(np.arctan2(y, x))
+        if index == 2 and not proper:  # the canonical third angle is sign * a2
+            return sign * value, sign * rate, sign * acc
+        return value, rate, acc
+
+    def _rotation(self, k: int, R: np.ndarray, Rd: np.ndarray, Rdd: np.ndarray) -> tuple[float, float, float]:
+        axis = self.tasks[k].axis_K
+        c = 0.5 * (np.trace(R) - 1.0)
+        cd, cdd = 0.5 * np.trace(Rd), 0.5 * np.trace(Rdd)
+        w, wd, wdd = _vee_antisym(R), _vee_antisym(Rd), _vee_antisym(Rdd)
+        g, dg, ddg = _g(c)
+        phid = dg * cd * w + g * wd
+        phidd = ddg * cd * cd * w + dg * cdd * w + 2.0 * dg * cd * wd + g * wdd
+        return float(axis @ pin.log3(R)), float(axis @ phid), float(axis @ phidd)
+
+    def _angle(self, k: int, R: np.ndarray, omega: np.ndarray, omegadot: np.ndarray) -> tuple[float, float, float]:
+        W = _skew(omega)
+        Rd = W @ R
+        Rdd = (_skew(omegadot) + W @ W) @ R
+        if self.tasks[k].kind == "rotation":
+            return self._rotation(k, R, Rd, Rdd)
+        return self._euler(k, R, Rd, Rdd)
+
+    # ---- the coordinates -------------------------------------------------------------------
+    def values(self, placements: Sequence[pin.SE3]) -> np.ndarray:
+        """Task coordinates (f,) [m, rad] at each task's frame placement."""
+        out = np.empty(len(self.tasks))
+        zero = np.zeros(3)
+        for k, (t, M) in enumerate(zip(self.tasks, placements)):
+            out[k] = t.axis_K @ M.translation if t.kind == "position" else self._angle(k, M.rotation, zero, zero)[0]
+        return out
+
+    def residuals(self, placements: Sequence[pin.SE3], target: np.ndarray) -> np.ndarray:
+        """``values - target`` (f,) [m, rad], periodic angles wrapped into (-pi, pi]."""
+        diff = self.values(placements) - target
+        return np.where(self.periodic, np.pi - np.mod(np.pi - diff, 2.0 * np.pi), diff)
+
+    def jacobian_rows(self, placements: Sequence[pin.SE3], jacobians: Sequence[np.ndarray]) -> np.ndarray:
+        """Rows (f, nv): the task rates per unit tree velocity, from each frame's
+        ``LOCAL_WORLD_ALIGNED`` Jacobian (6, nv)."""
+        rows = np.empty((len(self.tasks), jacobians[0].shape[1]))
+        zero = np.zeros(3)
+        for k, (t, M, J) in enumerate(zip(self.tasks, placements, jacobians)):
+            if t.kind == "position":
+                rows[k] = t.axis_K @ J[:3]
+            else:
+                gradient = np.array([self._angle(k, M.rotation, e, zero)[1] for e in np.eye(3)])
+                rows[k] = gradient @ J[3:]
+        return rows
+
+    def rates(self, placements: Sequence[pin.SE3], velocities: Sequence[pin.Motion]) -> np.ndarray:
+        """Task rates (f,) [m/s, rad/s] from each frame's ``LOCAL_WORLD_ALIGNED`` velocity."""
+        zero = np.zeros(3)
+        return np.array([
+            t.axis_K @ V.linear if t.kind == "position" else self._angle(k, M.rotation, V.angular, zero)[1]
+            for k, (t, M, V) in enumerate(zip(self.tasks, placements, velocities))
+        ])
+
+    def accelerations(self, placements: Sequence[pin.SE3], velocities: Sequence[pin.Motion],
+                      classical: Sequence[pin.Motion]) -> np.ndarray:
+        """Task accelerations (f,) [m/s^2, rad/s^2] from each frame's velocity and classical
+        acceleration (``LOCAL_WORLD_ALIGNED``); with the tree acceleration zero it is the drift."""
+        return np.array([
+            t.axis_K @ A.linear if t.kind == "position" else self._angle(k, M.rotation, V.angular, A.angular)[2]
+            for k, (t, M, V, A) in enumerate(zip(self.tasks, placements, velocities, classical))
+        ])
+
+    def check_pose(self, placements: Sequence[pin.SE3], sample: int, time_s: float) -> None:
+        """Raise :class:`~pkm_dyn.errors.SingularityError` when an Euler coordinate is within
+        ``EULER_SINGULARITY_MARGIN`` of its sequence's singularity or a rotation coordinate's
+        angle exceeds ``ROTATION_MAX_ANGLE_RAD``."""
+        for k, (t, M) in enumerate(zip(self.tasks, placements)):
+            if t.kind == "rotation":
+                angle = float(np.linalg.norm(pin.log3(M.rotation)))
+                if not angle <= ROTATION_MAX_ANGLE_RAD:
+                    raise SingularityError(
+                        sample, time_s,
+                        f"task coordinate {t.name!r}: the rotation vector nears its jump at pi (rotation angle |phi| [rad] "
+                        f"{angle:.4f} > {ROTATION_MAX_ANGLE_RAD:g}); the task coordinates do not determine the pose here")
+            elif t.kind == "euler":
+                A = self.permutation[k].T @ M.rotation @ self.permutation[k]
+                proper = t.sequence in PROPER_EULER_SEQUENCES
+                # |cos a1| (Tait-Bryan) or |sin a1| (proper Euler): the determinant of the rate map
+                measure = float(np.hypot(A[0, 0], A[0, 1]) if not proper else np.hypot(A[0, 1], A[0, 2]))
+                if not measure >= EULER_SINGULARITY_MARGIN:
+                    what = "|sin|" if proper else "|cos|"
+                    raise SingularityError(
+                        sample, time_s,
+                        f"task coordinate {t.name!r}: {t.sequence} angles are at gimbal lock ({what} of the middle angle "
+                        f"{measure:.3e} < {EULER_SINGULARITY_MARGIN:g}); the task coordinates do not determine the pose here")
+
+
+__all__ = ["TaskFunctions", "SERIES_LIMIT"]
