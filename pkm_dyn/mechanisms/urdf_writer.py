@@ -272,8 +272,18 @@ class TaskSpec:
     axis: tuple[float, float, float]
 
 
+@dataclass(frozen=True)
+class OrientationSpec:
+    """The orientation of ``frame`` in K equals ``R_K`` (3 equations: the rotation vector of
+    ``R_K^T R_frame`` [rad] is zero); used to assemble a home at a given platform orientation."""
+
+    frame: str
+    R_K: tuple[tuple[float, float, float], ...]
+
+
 def _residual(base: str, joints: Mapping[str, Joint], names: Sequence[str], x: np.ndarray,
-              closures: Sequence[ClosureSpec], tasks: Sequence[TaskSpec], targets: np.ndarray) -> np.ndarray:
+              closures: Sequence[ClosureSpec], tasks: Sequence[TaskSpec | OrientationSpec],
+              targets: np.ndarray) -> np.ndarray:
     placements = link_placements(base, joints, dict(zip(names, x)))
     rows = []
     for c in closures:
@@ -281,16 +291,21 @@ def _residual(base: str, joints: Mapping[str, Joint], names: Sequence[str], x: n
         rows.append(T2[:3, 3] - T1[:3, 3])
         if c.type == "weld":
             rows.append(T1[:3, :3] @ rotation_log(T1[:3, :3].T @ T2[:3, :3]))
-    task_values = np.array([np.asarray(t.axis) @ placements[t.frame][:3, 3] for t in tasks])
+    positions = [t for t in tasks if isinstance(t, TaskSpec)]
+    task_values = np.array([np.asarray(t.axis) @ placements[t.frame][:3, 3] for t in positions])
     rows.append(task_values - targets)
+    for t in tasks:
+        if isinstance(t, OrientationSpec):
+            rows.append(rotation_log(np.asarray(t.R_K).T @ placements[t.frame][:3, :3]))
     return np.concatenate(rows)
 
 
-def assemble(urdf_text: str, base: str, closures: Sequence[ClosureSpec], tasks: Sequence[TaskSpec],
+def assemble(urdf_text: str, base: str, closures: Sequence[ClosureSpec], tasks: Sequence[TaskSpec | OrientationSpec],
              targets: Sequence[float], start: Mapping[str, float], tol: float = 1e-14,
              max_iter: int = 50) -> dict[str, float]:
     """Joint positions (every moving joint, by name) that close every closure and put the task
-    coordinates at ``targets``, by Newton from ``start`` on the URDF as written.
+    coordinates at ``targets`` (one per :class:`TaskSpec`, in order) and each
+    :class:`OrientationSpec` frame at its orientation, by Newton from ``start`` on the URDF as written.
 
     The Jacobian is a central difference (step 1e-7), so each step gains about nine digits;
     iteration stops when the residual is below ``tol`` [m, rad]. Raises RuntimeError if the
@@ -298,7 +313,7 @@ def assemble(urdf_text: str, base: str, closures: Sequence[ClosureSpec], tasks: 
     """
     _, joints = parse_urdf_text(urdf_text)
     names = [j.name for j in depth_first_joints(base, joints) if j.is_moving]
-    n_rows = sum(3 if c.type == "point" else 6 for c in closures) + len(tasks)
+    n_rows = sum(3 if c.type == "point" else 6 for c in closures) + sum(3 if isinstance(t, OrientationSpec) else 1 for t in tasks)
     if n_rows != len(names):
         raise RuntimeError(f"{n_rows} closure + task equations for {len(names)} joints: not a square system")
     x = np.array([float(start.get(n, 0.0)) for n in names])
@@ -333,7 +348,7 @@ def closure_errors(urdf_text: str, base: str, closures: Sequence[ClosureSpec], q
 
 
 __all__ = [
-    "BodyInertia", "Part", "UrdfWriter", "ClosureSpec", "TaskSpec", "add_gimbal", "add_rod", "add_u_joint",
+    "BodyInertia", "Part", "UrdfWriter", "ClosureSpec", "TaskSpec", "OrientationSpec", "add_gimbal", "add_rod", "add_u_joint",
     "assemble", "box_inertia", "closure_errors",
     "combine", "fmt", "frame_zx", "make_body", "parse_urdf_text", "rot_axis", "tube_inertia", "unit", "yaml_list",
 ]
