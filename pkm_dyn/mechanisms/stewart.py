@@ -12,7 +12,10 @@ point closures (their S joints cut).
 
 Task coordinates: the position of the platform centre A, and for the orientation the y of a point
 Px and the z of points Px, Py, 0.3 m along the platform's x and y axes (for small angles
-``y_Px - y_A ~ d yaw``, ``z_Px - z_A ~ -d pitch``, ``z_Py - z_A ~ d roll``).
+``y_Px - y_A ~ d yaw``, ``z_Px - z_A ~ -d pitch``, ``z_Py - z_A ~ d roll``). The variant
+``stewart_pose.yaml`` (same URDF) uses the pose itself: the position of A and the three components
+of the rotation vector of the platform's orientation (``rotation`` task coordinates about K's x,
+y, z: the exponential coordinates), along a trajectory that rotates the platform.
 """
 from __future__ import annotations
 
@@ -22,7 +25,7 @@ import numpy as np
 
 from ..description.schema import SCHEMA_MODELINE
 from .urdf_writer import (
-    home_yaml, notes_yaml, generator_main, BodyInertia, ClosureSpec, Part, TaskSpec, UrdfWriter, add_gimbal, add_rod, add_u_joint, assemble, box_inertia,
+    home_yaml, notes_yaml, generator_main, BodyInertia, ClosureSpec, OrientationSpec, Part, TaskSpec, rot_axis, UrdfWriter, add_gimbal, add_rod, add_u_joint, assemble, box_inertia,
     combine, make_body, start_of_trajectory, trajectory_yaml, tube_inertia, unit, yaml_list,
 )
 
@@ -46,6 +49,17 @@ TRAJECTORY = {
     "center": [0.0, 0.0, 0.75, 0.0, 0.75, 0.75],
     "amplitude": [0.05, 0.05, 0.04, 0.08, 0.045, 0.045],
     "multiplier": [1.0, 1.0, 1.0, 1.0, 1.0, 1.0],
+    "phase_rad": [math.pi, math.pi / 2.0, 0.0, math.pi / 2.0, math.pi / 3.0, -math.pi / 3.0],
+    "duration_s": 2.0,
+    "samples": 1001,
+}
+
+#: the pose variant (``stewart_pose.yaml``): x_A, y_A, z_A [m], then the rotation vector [rad]
+POSE_TRAJECTORY = {
+    "type": "lissajous",
+    "center": [0.0, 0.0, 0.75, 0.0, 0.0, 0.0],
+    "amplitude": [0.05, 0.05, 0.04, 0.12, 0.12, 0.15],
+    "multiplier": [1.0, 1.0, 1.0, 1.0, 1.0, 2.0],
     "phase_rad": [math.pi, math.pi / 2.0, 0.0, math.pi / 2.0, math.pi / 3.0, -math.pi / 3.0],
     "duration_s": 2.0,
     "samples": 1001,
@@ -178,9 +192,46 @@ def build_sidecar(urdf: str | None = None) -> str:
     return "\n".join(lines) + "\n"
 
 
+def pose_home_joints(urdf: str | None = None) -> dict[str, float]:
+    x0 = start_of_trajectory(POSE_TRAJECTORY, 6)
+    angle = float(np.linalg.norm(x0[3:]))
+    R0 = rot_axis(x0[3:] / angle, angle) if angle > 0.0 else np.eye(3)
+    x, y, z = (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)
+    tasks = [TaskSpec("A", x), TaskSpec("A", y), TaskSpec("A", z), OrientationSpec("A", tuple(map(tuple, R0)))]
+    return assemble(urdf or build_urdf(), "base", closures(), tasks, x0[:3], reference_joints())
+
+
+def build_pose_sidecar(urdf: str | None = None) -> str:
+    """``stewart_pose.yaml``: the same URDF, task coordinates = the position of A and the rotation
+    vector of the platform (``rotation`` task coordinates)."""
+    x0 = start_of_trajectory(POSE_TRAJECTORY, 6)
+    lines = build_sidecar(urdf).splitlines()
+    head = lines[: lines.index(next(line for line in lines if line.startswith("task_coordinates:")))]
+    head[1] = "name: Gough-Stewart 6-UPS, pose task coordinates (f = 6)"
+    lines = head + [
+        "task_coordinates:  # position of A [m], then the rotation vector of the platform's orientation (axis x angle) [rad]",
+        "  - {name: x_A, frame: A, axis: [1.0, 0.0, 0.0]}",
+        "  - {name: y_A, frame: A, axis: [0.0, 1.0, 0.0]}",
+        "  - {name: z_A, frame: A, axis: [0.0, 0.0, 1.0]}",
+        "  - {name: rx, type: rotation, frame: A, axis: [1.0, 0.0, 0.0]}",
+        "  - {name: ry, type: rotation, frame: A, axis: [0.0, 1.0, 0.0]}",
+        "  - {name: rz, type: rotation, frame: A, axis: [0.0, 0.0, 1.0]}",
+    ]
+    lines += trajectory_yaml(POSE_TRAJECTORY, "A on a 0.05 m circle with +-0.04 m heave; the platform turns +-0.12 rad about x, y and +-0.15 rad about z")
+    lines += home_yaml("the start of the trajectory, task " + yaml_list(np.round(x0, 6)) + " (m, rad); tight Newton on this URDF",
+                       pose_home_joints(urdf))
+    lines += notes_yaml([
+        "the Gough-Stewart of stewart.yaml with the platform pose as task coordinates: the position of A and the rotation vector (README.md)",
+        "geometry and inertias are documented, plausible values (README.md), not a manufacturer's data",
+        "f = 6: every leg has six joints, there are no virtual joints and no constraint intensities F_c",
+        "the S and U internals beyond the U cross are massless; gravity (0, 0, -9.81) m/s^2 in K, z up",
+    ])
+    return "\n".join(lines) + "\n"
+
+
 def files() -> dict[str, str]:
     urdf = build_urdf()
-    return {f"{STEM}.urdf": urdf, f"{STEM}.yaml": build_sidecar(urdf)}
+    return {f"{STEM}.urdf": urdf, f"{STEM}.yaml": build_sidecar(urdf), f"{STEM}_pose.yaml": build_pose_sidecar(urdf)}
 
 
 def main(argv: list[str] | None = None) -> int:
