@@ -8,14 +8,20 @@ against Pinocchio's own ``rpy`` (a third implementation).
 """
 from __future__ import annotations
 
+import shutil
+from pathlib import Path
+
 import numpy as np
 import pinocchio as pin
 import pytest
 
+from pkm_dyn.description import load_description
 from pkm_dyn.description.model import EULER_SEQUENCES, PROPER_EULER_SEQUENCES, TaskCoordinate
-from pkm_dyn.errors import SingularityError
+from pkm_dyn.errors import DescriptionError, SingularityError
 from pkm_dyn.pinocchio_model.task import TaskFunctions
 from pkm_dyn.screw import task as screw_task
+
+from .conftest import edit
 
 #: Finite-difference step [s] of the fourth-order central differences below: their truncation
 #: error ~ h^4 |x^(5..6)| ~ 1e-12 on this path, their round-off ~ eps / h^2 ~ 2e-10 for second
@@ -207,3 +213,45 @@ def test_rotation_near_pi_is_refused_on_both_sides() -> None:
         screw_task.check_task_poses(_screw_rows(coordinate), np.stack([np.eye(3), R])[None], np.zeros(1))
     with pytest.raises(SingularityError, match="jump at pi"):
         TaskFunctions([coordinate]).check_pose([pin.SE3(R, np.zeros(3))], 0, 0.0)
+
+
+def test_outer_euler_angles_wrap_on_both_sides() -> None:
+    """A yaw of pi - 0.01 against a target of -pi + 0.01 is 0.02 rad short, not 2 pi - 0.02 over:
+    the residual of a periodic angle is wrapped into (-pi, pi] (Newton would otherwise chase a
+    full turn); the middle angle and positions are not wrapped."""
+    yaw = TaskCoordinate("yaw", "f", np.zeros(3), kind="euler", sequence="ZYX", index=0)
+    R = _rodrigues([0.0, 0.0, 1.0], np.pi - 0.01)
+    target = np.array([-np.pi + 0.01])
+    Rs, ps = _screw(None, R, np.zeros(3))
+    np.testing.assert_allclose(screw_task.task_residuals(_screw_rows(yaw), Rs, ps, target[None]), [[-0.02]], atol=1e-12)
+    np.testing.assert_allclose(TaskFunctions([yaw]).residuals([pin.SE3(R, np.zeros(3))], target), [-0.02], atol=1e-12)
+    position = TaskCoordinate("x", "f", np.array([1.0, 0.0, 0.0]))
+    far = np.array([7.0])
+    np.testing.assert_allclose(screw_task.task_residuals(_screw_rows(position), Rs, ps, far[None]), [[-7.0]])
+    np.testing.assert_allclose(TaskFunctions([position]).residuals([pin.SE3(R, np.zeros(3))], far), [-7.0])
+
+
+SPHERICAL_SPEC = Path(__file__).resolve().parents[1] / "urdf" / "spherical_3rrr" / "spherical_3rrr.yaml"
+
+
+@pytest.mark.parametrize("old,new,message", [
+    ("{name: yaw, type: euler,", "{name: yaw, type: eulr,", "task coordinate 'yaw': unknown type 'eulr'"),
+    ("sequence: ZYX, index: 0}", "sequence: ZYY, index: 0}", "task coordinate 'yaw': sequence 'ZYY' is not one of"),
+    ("sequence: ZYX, index: 0}", "sequence: ZYX, index: 3}", "task coordinate 'yaw': index 3 must be 0, 1 or 2"),
+    ("sequence: ZYX, index: 0}", "sequence: ZYX, index: 0, axis: [0, 0, 1]}",
+     r"task coordinate 'yaw' \(type euler\): unknown key\(s\) \['axis'\]"),
+])
+def test_bad_task_coordinate_entries_are_one_line_errors(tmp_path: Path, old: str, new: str, message: str) -> None:
+    shutil.copytree(SPHERICAL_SPEC.parent, tmp_path / "s")
+    spec = tmp_path / "s" / SPHERICAL_SPEC.name
+    edit(spec, old, new)
+    with pytest.raises(DescriptionError, match=message):
+        load_description(spec)
+
+
+def test_loader_reads_the_kinds() -> None:
+    d = load_description(SPHERICAL_SPEC)
+    assert [(t.kind, t.sequence, t.index, t.unit) for t in d.task_coordinates] == [
+        ("euler", "ZYX", 0, "rad"), ("euler", "ZYX", 1, "rad"), ("euler", "ZYX", 2, "rad")]
+    stewart = load_description(SPHERICAL_SPEC.parents[1] / "stewart" / "stewart_pose.yaml")
+    assert [t.kind for t in stewart.task_coordinates] == ["position"] * 3 + ["rotation"] * 3
