@@ -253,3 +253,22 @@ def test_spherical_constraint_force_holds_the_platform(screw_runs) -> None:
     expected = inertial.mass_kg * (a_com - d.gravity_m_s2)
     # round-off of forces of a few N (exact-level solves)
     np.testing.assert_allclose(result.forces.F_c, expected, rtol=0, atol=1e-10)
+
+
+@pytest.mark.parametrize("turns", [1, -2])
+def test_yaw_targets_a_whole_turn_away_give_the_same_motion(turns: int) -> None:
+    """Periodic angles are taken modulo 2 pi: the spherical 3-RRR's trajectory with its yaw
+    shifted by whole turns (targets beyond pi) solves on both solvers to the same forces, starting
+    from the same home (not after a detour of whole turns)."""
+    from pkm_dyn.pinocchio_model import solve as pin_solve
+    from pkm_dyn.trajectory import TaskSamples
+
+    d = load_description(SPHERICAL)
+    samples = description_samples(d, samples=61)
+    shifted = TaskSamples(samples.time_s, samples.position + np.array([2 * np.pi * turns, 0.0, 0.0]),
+                          samples.velocity, samples.acceleration)
+    for solver in (screw.solve, pin_solve):
+        plain, moved = solver(d, samples).forces, solver(d, shifted).forces
+        # round-off of torques of ~0.5 N m through a solve whose targets differ by 2 pi k
+        np.testing.assert_allclose(moved.F_a, plain.F_a, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(moved.F_c, plain.F_c, rtol=0, atol=1e-11)

@@ -192,10 +192,13 @@ class KinematicsWorkspace:
             )
         return U, s, Vt, cond
 
-    def task_values(self, q: np.ndarray) -> np.ndarray:
-        """Task coordinates at ``q`` [m, rad]."""
+    def task_values(self, q: np.ndarray, near: np.ndarray | None = None) -> np.ndarray:
+        """Task coordinates at ``q`` [m, rad]; with ``near``, periodic angles are taken within pi
+        of ``near``'s (the value a continuation toward ``near`` starts from)."""
         pin.forwardKinematics(self.model, self.data, q)
-        return self._task_positions()
+        if near is None:
+            return self._task_positions()
+        return near + self._task_residuals(near)
 
     def _newton(self, q: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, int, float]:
         """Damped Newton on closure and task residuals from ``q``. Returns (q, iterations,

@@ -110,11 +110,11 @@ def _solve_model(
     process_samples = process.sample(samples.time_s) if process is not None else None
 
     q_from = clm.configuration(dict(initial_positions)) if initial_positions is not None else clm.q_home
-    x_from = kin.task_values(q_from)
-    q_guess = q_from
     t, x, xd, xdd = samples.time_s, samples.position, samples.velocity, samples.acceleration
     for name, values in (("position", x), ("velocity", xd), ("acceleration", xdd)):
         require_finite(values, t, f"the task {name}")
+    x_from = kin.task_values(q_from, near=x[0]) if n else kin.task_values(q_from)
+    q_guess = q_from
     for k in range(n):
         time_k = float(t[k])
         if k > 0:

@@ -25,7 +25,7 @@ import numpy as np
 from ..errors import WorkspaceError
 from ..trajectory import TaskSamples
 from .chains import ScrewModel
-from .task import check_task_poses, task_rate_rows, task_residuals, task_values
+from .task import check_task_poses, task_rate_rows, task_residuals
 
 #: Residual below which a Newton iterate is an assembly, and the floor every solved sample must
 #: meet [m, rad]: the Pinocchio side's position floor (1e-12 m), so that the two solvers are
@@ -354,13 +354,14 @@ def solve_positions(model: ScrewModel, samples: TaskSamples,
     # --- first sample: from home along the straight task-space path (pseudo-time 1 s) ----------
     home = model.description.home_vector()
     R0, p0 = link_placements(model, home[None, :])
-    x_home = task_values(model.tasks, R0, p0)[0]
+    # the home's task coordinates, periodic angles taken within pi of the first sample's
+    chord = -task_residuals(model.tasks, R0, p0, x[:1])[0]
+    x_home = x[0] - chord
     # the loader accepts a home closed to HOME_CLOSURE_TOL (1e-6); close it to RESIDUAL_TOL at its
     # own task position first, or the branch check would take that gap for a jump off the branch
     closed, converged, _ = _newton(model, home[None, :], x_home[None, :])
     if converged[0]:
         home = closed[0]
-    chord = x[0] - x_home
     home_rate = joint_rates_from_task(model, home[None, :], chord[None, :])[0]
     reached = _continuation(model, home, home_rate, x_home, chord, x[0], chord, 1.0)
     if reached is None:
