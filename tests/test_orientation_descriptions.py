@@ -272,3 +272,17 @@ def test_yaw_targets_a_whole_turn_away_give_the_same_motion(turns: int) -> None:
         # round-off of torques of ~0.5 N m through a solve whose targets differ by 2 pi k
         np.testing.assert_allclose(moved.F_a, plain.F_a, rtol=0, atol=1e-12)
         np.testing.assert_allclose(moved.F_c, plain.F_c, rtol=0, atol=1e-11)
+
+
+def test_pinocchio_continuation_starts_from_home_angles_near_the_target() -> None:
+    """The Pinocchio model's continuation from home (when the first sample is not reached by a
+    quick Newton) starts from home's task coordinates taken within pi of the first target."""
+    from pkm_dyn.pinocchio_model.kinematics import KinematicsWorkspace
+
+    d = load_description(SPHERICAL)
+    clm = build_closed_loop_model(d)
+    kin = KinematicsWorkspace(clm)
+    home = kin.task_values(clm.q_home)
+    np.testing.assert_allclose(home, [0.0, 0.35, 0.0], rtol=0, atol=1e-12)  # the trajectory's start
+    near = kin.task_values(clm.q_home, near=np.array([2 * np.pi + 0.1, 0.0, -2 * np.pi]))
+    np.testing.assert_allclose(near, [2 * np.pi, 0.35, -2 * np.pi], rtol=0, atol=1e-12)
