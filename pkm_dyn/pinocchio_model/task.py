@@ -42,9 +42,13 @@ def _skew(v: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
+#: ``[e_m x]`` for the three base axes: ``Rdot = [e_m x] R`` per unit angular velocity about e_m
+_BASIS_SKEW = np.array([_skew(e) for e in np.eye(3)])
+
+
 def _vee_antisym(M: np.ndarray) -> np.ndarray:
-    """``vee(M - M^T) / 2``."""
-    return 0.5 * np.array([M[2, 1] - M[1, 2], M[0, 2] - M[2, 0], M[1, 0] - M[0, 1]])
+    """``vee(M - M^T) / 2`` over the last two axes."""
+    return 0.5 * np.stack([M[..., 2, 1] - M[..., 1, 2], M[..., 0, 2] - M[..., 2, 0], M[..., 1, 0] - M[..., 0, 1]], axis=-1)
 
 
 def _g(c: float) -> tuple[float, float, float]:
@@ -89,8 +93,10 @@ class TaskFunctions:
             self.sign.append(sign)
 
     # ---- one angle and its derivatives -----------------------------------------------------
-    def _euler(self, k: int, R: np.ndarray, Rd: np.ndarray, Rdd: np.ndarray) -> tuple[float, float, float]:
+    # Rd, Rdd may carry a leading axis (several motions at once); the results then do too.
+    def _euler(self, k: int, R: np.ndarray, Rd: np.ndarray, Rdd: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
         t, P, sign = self.tasks[k], self.permutation[k], self.sign[k]
+        assert P is not None
         A, Ad, Add = P.T @ R @ P, P.T @ Rd @ P, P.T @ Rdd @ P
         proper = t.sequence in PROPER_EULER_SEQUENCES
         index = t.index
@@ -98,50 +104,62 @@ class TaskFunctions:
             if index == 1:
                 value = float(np.arctan2(np.hypot(A[0, 1], A[0, 2]), A[0, 0]))
                 s = np.sin(value)
-                rate = -Ad[0, 0] / s
-                return value, rate, -(Add[0, 0] + rate * rate * np.cos(value)) / s
+                rate = -Ad[..., 0, 0] / s
+                return value, rate, -(Add[..., 0, 0] + rate * rate * np.cos(value)) / s
             (yi, yj), (xi, xj), xs = (((1, 0), (2, 0), -1.0) if index == 0 else ((0, 1), (0, 2), 1.0))
         else:  # canonical R' = Rx(a0) Ry(a1) Rz(sign a2)
             if index == 1:
                 value = float(np.arctan2(A[0, 2], np.hypot(A[0, 0], A[0, 1])))
                 c = np.cos(value)
-                rate = Ad[0, 2] / c
-                return value, rate, (Add[0, 2] + rate * rate * np.sin(value)) / c
+                rate = Ad[..., 0, 2] / c
+                return value, rate, (Add[..., 0, 2] + rate * rate * np.sin(value)) / c
             (yi, yj), (xi, xj), xs = (((1, 2), (2, 2), 1.0) if index == 0 else ((0, 1), (0, 0), 1.0))
         ys = -1.0 if not proper else 1.0
-        y, yd, ydd = ys * A[yi, yj], ys * Ad[yi, yj], ys * Add[yi, yj]
-        x, xd, xdd = xs * A[xi, xj], xs * Ad[xi, xj], xs * Add[xi, xj]
+        y, yd, ydd = ys * A[yi, yj], ys * Ad[..., yi, yj], ys * Add[..., yi, yj]
+        x, xd, xdd = xs * A[xi, xj], xs * Ad[..., xi, xj], xs * Add[..., xi, xj]
         rate, acc = _atan2_derivatives(y, x, yd, xd, ydd, xdd)
         value = float(np.arctan2(y, x))
         if index == 2 and not proper:  # the canonical third angle is sign * a2
             return sign * value, sign * rate, sign * acc
         return value, rate, acc
 
-    def _rotation(self, k: int, R: np.ndarray, Rd: np.ndarray, Rdd: np.ndarray) -> tuple[float, float, float]:
+    def _rotation(self, k: int, R: np.ndarray, Rd: np.ndarray, Rdd: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
         axis = self.tasks[k].axis_K
         c = 0.5 * (np.trace(R) - 1.0)
-        cd, cdd = 0.5 * np.trace(Rd), 0.5 * np.trace(Rdd)
+        cd, cdd = 0.5 * np.trace(Rd, axis1=-2, axis2=-1)[..., None], 0.5 * np.trace(Rdd, axis1=-2, axis2=-1)[..., None]
         w, wd, wdd = _vee_antisym(R), _vee_antisym(Rd), _vee_antisym(Rdd)
         g, dg, ddg = _g(c)
         phid = dg * cd * w + g * wd
         phidd = ddg * cd * cd * w + dg * cdd * w + 2.0 * dg * cd * wd + g * wdd
-        return float(axis @ pin.log3(R)), float(axis @ phid), float(axis @ phidd)
+        return float(axis @ pin.log3(R)), phid @ axis, phidd @ axis
+
+    def _value(self, k: int, R: np.ndarray) -> float:
+        t = self.tasks[k]
+        if t.kind == "rotation":
+            return float(t.axis_K @ pin.log3(R))
+        zero = np.zeros((3, 3))
+        return self._euler(k, R, zero, zero)[0]
 
     def _angle(self, k: int, R: np.ndarray, omega: np.ndarray, omegadot: np.ndarray) -> tuple[float, float, float]:
+        """Value, rate and acceleration of angle k along ``Rdot = [omega x] R``, ``Rddot =
+        ([omegadot x] + [omega x]^2) R``."""
         W = _skew(omega)
         Rd = W @ R
         Rdd = (_skew(omegadot) + W @ W) @ R
-        if self.tasks[k].kind == "rotation":
-            return self._rotation(k, R, Rd, Rdd)
-        return self._euler(k, R, Rd, Rdd)
+        value, rate, acc = (self._rotation if self.tasks[k].kind == "rotation" else self._euler)(k, R, Rd, Rdd)
+        return value, float(rate), float(acc)
+
+    def _gradient(self, k: int, R: np.ndarray) -> np.ndarray:
+        """d(rate)/d(omega) (3,) of angle k: its rate for unit angular velocities about x, y, z."""
+        Rd = _BASIS_SKEW @ R
+        return (self._rotation if self.tasks[k].kind == "rotation" else self._euler)(k, R, Rd, np.zeros_like(Rd))[1]
 
     # ---- the coordinates -------------------------------------------------------------------
     def values(self, placements: Sequence[pin.SE3]) -> np.ndarray:
         """Task coordinates (f,) [m, rad] at each task's frame placement."""
         out = np.empty(len(self.tasks))
-        zero = np.zeros(3)
         for k, (t, M) in enumerate(zip(self.tasks, placements)):
-            out[k] = t.axis_K @ M.translation if t.kind == "position" else self._angle(k, M.rotation, zero, zero)[0]
+            out[k] = t.axis_K @ M.translation if t.kind == "position" else self._value(k, M.rotation)
         return out
 
     def residuals(self, placements: Sequence[pin.SE3], target: np.ndarray) -> np.ndarray:
@@ -153,13 +171,11 @@ class TaskFunctions:
         """Rows (f, nv): the task rates per unit tree velocity, from each frame's
         ``LOCAL_WORLD_ALIGNED`` Jacobian (6, nv)."""
         rows = np.empty((len(self.tasks), jacobians[0].shape[1]))
-        zero = np.zeros(3)
         for k, (t, M, J) in enumerate(zip(self.tasks, placements, jacobians)):
             if t.kind == "position":
                 rows[k] = t.axis_K @ J[:3]
             else:
-                gradient = np.array([self._angle(k, M.rotation, e, zero)[1] for e in np.eye(3)])
-                rows[k] = gradient @ J[3:]
+                rows[k] = self._gradient(k, M.rotation) @ J[3:]
         return rows
 
     def rates(self, placements: Sequence[pin.SE3], velocities: Sequence[pin.Motion]) -> np.ndarray:
