@@ -286,3 +286,25 @@ def test_pinocchio_continuation_starts_from_home_angles_near_the_target() -> Non
     np.testing.assert_allclose(home, [0.0, 0.35, 0.0], rtol=0, atol=1e-12)  # the trajectory's start
     near = kin.task_values(clm.q_home, near=np.array([2 * np.pi + 0.1, 0.0, -2 * np.pi]))
     np.testing.assert_allclose(near, [2 * np.pi, 0.35, -2 * np.pi], rtol=0, atol=1e-12)
+
+
+def test_a_trajectory_into_gimbal_lock_exits_2_naming_the_sample(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Pitch driven to 89.7 deg (|cos| < EULER_SINGULARITY_MARGIN): one clean line naming the
+    sample, the coordinate and the singularity, exit status 2, no report."""
+    import shutil
+
+    from pkm_dyn.cli import main
+
+    from .conftest import edit
+
+    shutil.copytree(SPHERICAL.parent, tmp_path / "s")
+    spec = tmp_path / "s" / SPHERICAL.name
+    # pitch = 0.958 - 0.608 cos(psi): from the home's 0.35 rad up to 1.566 rad and back
+    edit(spec, "  center: [0.0, 0.0, 0.0]\n  amplitude: [0.45, 0.35, 0.35]",
+         "  center: [0.0, 0.958, 0.0]\n  amplitude: [0.0, 0.608, 0.0]")
+    edit(spec, "phase_rad: [0.0, 1.5707963267948966, 0.0]", "phase_rad: [0.0, -1.5707963267948966, 0.0]")
+    assert main(["validate", str(spec), "--out", str(tmp_path / "out"), "--samples", "101", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "pkm-dyn: error:" in err and "sample" in err and "gimbal lock" in err and "'yaw'" in err, err
+    assert len(err.strip().splitlines()) == 1, err
+    assert not (tmp_path / "out" / "report.md").exists()
