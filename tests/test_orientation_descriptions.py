@@ -308,3 +308,11 @@ def test_a_trajectory_into_gimbal_lock_exits_2_naming_the_sample(tmp_path: Path,
     assert "pkm-dyn: error:" in err and "sample" in err and "gimbal lock" in err and "'yaw'" in err, err
     assert len(err.strip().splitlines()) == 1, err
     assert not (tmp_path / "out" / "report.md").exists()
+    # and each solver on its own (the harness runs the Pinocchio model first)
+    from pkm_dyn.errors import SingularityError
+    from pkm_dyn.pinocchio_model import solve as pin_solve
+
+    d = load_description(spec)
+    for solver in (screw.solve, pin_solve):
+        with pytest.raises(SingularityError, match="'yaw': ZYX angles are at gimbal lock"):
+            solver(d, description_samples(d, samples=101))
