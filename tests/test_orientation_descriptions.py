@@ -110,6 +110,8 @@ def test_screw_rates_and_accelerations_match_finite_differences(name: str, screw
         return (-x[4:] + 8 * x[3:-1] - 8 * x[1:-3] + x[:-4]) / (12 * dt)
 
     q, v, a = result.joint_positions, result.joint_velocities, result.joint_accelerations
+    # 1e-6 of the peak: truncation and round-off of the difference ~1e-9 of it (SAMPLES); a missing
+    # drift term of the angles is percent-level
     np.testing.assert_allclose(d1(q), v[2:-2], rtol=0, atol=1e-6 * np.abs(v).max())
     np.testing.assert_allclose(d1(v), a[2:-2], rtol=0, atol=1e-6 * np.abs(a).max())
     assert np.abs(v).max() > 0.5 and np.abs(a).max() > 1.0  # the motion is not trivial [rad/s, rad/s^2]
@@ -154,6 +156,7 @@ def test_pinocchio_rates_match_finite_differences(name: str, pinocchio_runs) -> 
     q, v, a = result.q.reshape(-1, 3, clm.nq), result.v.reshape(-1, 3, clm.nv), result.a.reshape(-1, 3, clm.nv)
     fd_v = np.array([pin.difference(clm.model, qm, qp) / (2 * H_S) for qm, qp in zip(q[:, 0], q[:, 2])])
     fd_a = (v[:, 2] - v[:, 0]) / (2 * H_S)
+    # 1e-6 of the peak: the central difference's error is ~2e-8 of it (H_S)
     np.testing.assert_allclose(fd_v, v[:, 1], rtol=0, atol=1e-6 * np.abs(v).max())
     np.testing.assert_allclose(fd_a, a[:, 1], rtol=0, atol=1e-6 * np.abs(a).max())
 
@@ -200,6 +203,8 @@ def test_spherical_every_axis_passes_through_the_centre() -> None:
         pin.forwardKinematics(model, data, q)
         for jid in range(1, model.njoints):
             if "_T" not in model.names[jid]:
+                # every joint origin is written as exactly 0 and rotations keep 0 exact: any offset
+                # (the URDF's digits are 1e-16) shows
                 assert np.linalg.norm(data.oMi[jid].translation) < 1e-15, model.names[jid]
 
 
@@ -283,7 +288,8 @@ def test_pinocchio_continuation_starts_from_home_angles_near_the_target() -> Non
     clm = build_closed_loop_model(d)
     kin = KinematicsWorkspace(clm)
     home = kin.task_values(clm.q_home)
-    np.testing.assert_allclose(home, [0.0, 0.35, 0.0], rtol=0, atol=1e-12)  # the trajectory's start
+    # the home is the trajectory's start, assembled to 1e-14 and closed by Pinocchio to 1e-13
+    np.testing.assert_allclose(home, [0.0, 0.35, 0.0], rtol=0, atol=1e-12)
     near = kin.task_values(clm.q_home, near=np.array([2 * np.pi + 0.1, 0.0, -2 * np.pi]))
     np.testing.assert_allclose(near, [2 * np.pi, 0.35, -2 * np.pi], rtol=0, atol=1e-12)
 

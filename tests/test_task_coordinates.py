@@ -130,6 +130,7 @@ def test_pinocchio_rates_and_accelerations_match_finite_differences(coordinate: 
     np.testing.assert_allclose(tf.accelerations([M], [V], [A])[0], _d2(values, time_s), rtol=0, atol=TOL)
     # the Jacobian row applied to a frame Jacobian equals the rate
     J = np.vstack([np.column_stack([V.linear, np.zeros(3)]), np.column_stack([V.angular, np.zeros(3)])])
+    # the same products of the same numbers, summed in another order: round-off only
     np.testing.assert_allclose(tf.jacobian_rows([M], [J])[0, 0], tf.rates([M], [V])[0], rtol=0, atol=1e-14)
 
 
@@ -145,6 +146,8 @@ def test_euler_angles_recover_the_angles_a_rotation_was_built_from(sequence: str
         a1 = rng.uniform(0.05, np.pi - 0.05) if proper else rng.uniform(-np.pi / 2 + 0.05, np.pi / 2 - 0.05)
         R = _rodrigues(axes[sequence[0]], a0) @ _rodrigues(axes[sequence[1]], a1) @ _rodrigues(axes[sequence[2]], a2)
         expected = np.array([a0, a1, a2])
+        # 1e-12 rad: atan2 of entries of a product of three rotations (round-off ~1e-15), away
+        # from the singularities by 0.05 rad (amplification <= 20); a wrong formula is O(1) off
         seq = np.array(["XYZ".index(c) for c in sequence])
         np.testing.assert_allclose(screw_task.euler_angles(R[None], seq, proper)[0], expected, rtol=0, atol=1e-12)
         tf = TaskFunctions([TaskCoordinate(str(k), "f", np.zeros(3), kind="euler", sequence=sequence, index=k)
@@ -158,6 +161,7 @@ def test_zyx_is_pinocchio_rpy() -> None:
     for t in TIMES:
         R = rotation_path(t)
         roll, pitch, yaw = pin.rpy.matrixToRpy(R)
+        # two extractions from the same matrix: round-off (1e-15) only
         np.testing.assert_allclose(tf.values([pin.SE3(R, np.zeros(3))] * 3), [yaw, pitch, roll], rtol=0, atol=1e-12)
 
 
@@ -184,10 +188,13 @@ def test_rotation_series_meets_closed_form() -> None:
     """Both sides switch from a series to a closed form; at the switch they agree (no jump)."""
     theta = np.array([screw_task.SERIES_ANGLE * (1 - 1e-13), screw_task.SERIES_ANGLE * (1 + 1e-13)])
     c, dc = screw_task._c_and_derivative(theta)
+    # the closed forms there lose ~eps / theta^4 ~ 3e-14 (c) and ~1e-11 (c'/theta) to cancellation
+    # (module docstring); the series' truncation is far below; a wrong series term is >= 1e-6 off
     assert abs(c[1] - c[0]) < 1e-12 and abs(dc[1] - dc[0]) < 1e-10
     from pkm_dyn.pinocchio_model import task as pin_task
 
     below, above = pin_task._g(1 - pin_task.SERIES_LIMIT * (1 - 1e-13)), pin_task._g(1 - pin_task.SERIES_LIMIT * (1 + 1e-13))
+    # closed forms at 1 - cos = 0.1 lose eps / (1 - cos)^2 ~ 2e-14 relative (g'' the most)
     np.testing.assert_allclose(below, above, rtol=1e-10, atol=0)
 
 
@@ -223,6 +230,7 @@ def test_outer_euler_angles_wrap_on_both_sides() -> None:
     R = _rodrigues([0.0, 0.0, 1.0], np.pi - 0.01)
     target = np.array([-np.pi + 0.01])
     Rs, ps = _screw(None, R, np.zeros(3))
+    # atol 1e-12: round-off of atan2 and of the wrap (1e-15); an unwrapped residual is 6.26 off
     np.testing.assert_allclose(screw_task.task_residuals(_screw_rows(yaw), Rs, ps, target[None]), [[-0.02]], atol=1e-12)
     np.testing.assert_allclose(TaskFunctions([yaw]).residuals([pin.SE3(R, np.zeros(3))], target), [-0.02], atol=1e-12)
     position = TaskCoordinate("x", "f", np.array([1.0, 0.0, 0.0]))
