@@ -15,6 +15,8 @@ cases:
   - {description: three_rps, level: exact, samples: 201, threshold: 1.0e-8}
   - {description: stewart, level: exact, samples: 201, threshold: 1.0e-8}
   - {description: exechon, level: exact, samples: 201, threshold: 1.0e-8}
+  - {description: stewart_pose, level: exact, samples: 201, threshold: 1.0e-8}
+  - {description: spherical_3rrr, level: exact, samples: 201, threshold: 1.0e-8}
   # paper level on the full TriMule: the paper's simplifications cost 10.3 % of F_a1's peak on
   # this fast circle (README, "The paper-style study"), more than the level's 5 % bound; this case
   # holds that share below 12 %, so a change in either solver's handling of the S-joint bodies,
