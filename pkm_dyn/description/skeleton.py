@@ -248,7 +248,8 @@ def skeleton_text(urdf_path: Path, sidecar_path: Path, tree: TreeOutline) -> str
         f"      - {{name: {_fill('virtual joint name')}, type: revolute, link: {_fill('a link of this limb')}, "
         "axis: [1.0, 0.0, 0.0], point_m: [0.0, 0.0, 0.0]}",
         "# f task coordinates (one per actuated joint; keep f entries): coordinate = axis . (origin of",
-        "# frame in K) [m]; e.g. the position of A.",
+        "# frame in K) [m]; e.g. the position of A. Angles [rad] of the frame: type: rotation with an",
+        "# axis, or type: euler with sequence: ZYX and index: 0, 1 or 2 (README, Task coordinates).",
         "task_coordinates:",
     ]
     for name, axis in (("x_A", "[1.0, 0.0, 0.0]"), ("y_A", "[0.0, 1.0, 0.0]"), ("z_A", "[0.0, 0.0, 1.0]")):
