@@ -25,6 +25,7 @@ import pinocchio as pin
 from ..errors import DescriptionError
 from .kinematics import CONDITION_NUMBER_BOUND
 from .model import ClosedLoopModel, closure_errors, constraint_datas, extracted
+from .task import TaskFunctions
 
 
 def _condition(matrix: np.ndarray, rank_needed: int) -> float:
@@ -91,8 +92,11 @@ def check_home(clm: ClosedLoopModel, bound: float = CONDITION_NUMBER_BOUND) -> d
     m = clm.closure_rows
     J = pin.getConstraintsJacobian(model, data, clm.constraint_models, cdatas) if m else np.zeros((0, clm.nv))
     frames = clm.task_frame_ids
-    J_t = np.array([axis @ pin.getFrameJacobian(model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:3]
-                    for axis, fid in zip(clm.task_axes_K, frames)]).reshape(-1, clm.nv)
+    # the task rows of every kind (positions and angles), as the kinematics builds them
+    placements = [pin.updateFramePlacement(model, data, fid) for fid in frames]
+    jacobians = [pin.getFrameJacobian(model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED) for fid in frames]
+    J_t = (TaskFunctions(desc.task_coordinates).jacobian_rows(placements, jacobians) if frames
+           else np.zeros((0, clm.nv)))
     cond = _condition(np.vstack([J, J_t]), clm.nv)
     conditions["K"] = cond
     if not cond <= bound:

@@ -119,7 +119,9 @@ class ClosedLoopModel:
         v_units: unit of each velocity coordinate's position (``rad`` or ``m``).
         actuated_v: velocity indices of the actuated joints, in F_a order.
         selection: S, shape (nv, f): ``S F_a`` is the actuators' generalized force.
-        task_frame_ids: Pinocchio frame of each task coordinate; ``task_axes_K`` shape (f, 3).
+        task_frame_ids: Pinocchio frame of each task coordinate; ``task_axes_K`` shape (f, 3) (the
+            axis of a position or rotation coordinate, zero for an Euler angle: the task rows of
+            every kind come from :class:`.task.TaskFunctions`).
         reference_frame_id: Pinocchio frame whose origin is A.
         platform_joint_id: the Pinocchio joint whose child body is the platform.
         virtual_joints: one :class:`VirtualJointSpec` per F_c entry.
