@@ -243,11 +243,16 @@ SPHERICAL_SPEC = Path(__file__).resolve().parents[1] / "urdf" / "spherical_3rrr"
 
 
 @pytest.mark.parametrize("old,new,message", [
-    ("{name: yaw, type: euler,", "{name: yaw, type: eulr,", "task coordinate 'yaw': unknown type 'eulr'"),
-    ("sequence: ZYX, index: 0}", "sequence: ZYY, index: 0}", "task coordinate 'yaw': sequence 'ZYY' is not one of"),
-    ("sequence: ZYX, index: 0}", "sequence: ZYX, index: 3}", "task coordinate 'yaw': index 3 must be 0, 1 or 2"),
+    ("{name: yaw, type: euler,", "{name: yaw, type: eulr,",
+     r"task_coordinates\[0\]\.type \(line \d+\): 'eulr' is not one of 'position', 'rotation', 'euler' \(did you mean 'euler'\?\)"),
+    ("sequence: ZYX, index: 0}", "sequence: ZYY, index: 0}", r"task_coordinates\[0\]\.sequence \(line \d+\): 'ZYY' is not one of"),
+    ("sequence: ZYX, index: 0}", "sequence: ZYX, index: 3}", r"task_coordinates\[0\]\.index \(line \d+\): 3 is outside the range \[0, 2\]"),
     ("sequence: ZYX, index: 0}", "sequence: ZYX, index: 0, axis: [0, 0, 1]}",
-     r"task coordinate 'yaw' \(type euler\): unknown key\(s\) \['axis'\]"),
+     r"task_coordinates\[0\] \(line \d+\): unknown key 'axis' for type 'euler'; valid keys: name, type, frame, sequence, index"),
+    ("{name: yaw, type: euler, frame: platform, sequence: ZYX, index: 0}", "{name: yaw, type: euler, frame: platform, index: 0}",
+     r"task_coordinates\[0\].*sequence"),
+    ("{name: yaw, type: euler, frame: platform, sequence: ZYX, index: 0}", "{name: yaw, type: rotation, frame: platform}",
+     r"task_coordinates\[0\].*axis"),
 ])
 def test_bad_task_coordinate_entries_are_one_line_errors(tmp_path: Path, old: str, new: str, message: str) -> None:
     shutil.copytree(SPHERICAL_SPEC.parent, tmp_path / "s")

@@ -207,7 +207,7 @@ def build_pose_sidecar(urdf: str | None = None) -> str:
     x0 = start_of_trajectory(POSE_TRAJECTORY, 6)
     lines = build_sidecar(urdf).splitlines()
     head = lines[: lines.index(next(line for line in lines if line.startswith("task_coordinates:")))]
-    head[1] = "name: Gough-Stewart 6-UPS, pose task coordinates (f = 6)"
+    head[head.index("name: Gough-Stewart 6-UPS (f = 6)")] = "name: Gough-Stewart 6-UPS, pose task coordinates (f = 6)"
     lines = head + [
         "task_coordinates:  # position of A [m], then the rotation vector of the platform's orientation (axis x angle) [rad]",
         "  - {name: x_A, frame: A, axis: [1.0, 0.0, 0.0]}",
