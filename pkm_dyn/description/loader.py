@@ -18,7 +18,7 @@ import numpy as np
 from ..errors import DescriptionError, PkmDynError
 from .catalog import find_description, looks_like_name
 from .loads import ExternalLoads, parse_payload, parse_process_wrench, parse_transmissions
-from .model import EULER_SEQUENCES, Closure, Description, Joint, Limb, Link, TaskCoordinate, VirtualJoint
+from .model import Closure, Description, Joint, Limb, Link, TaskCoordinate, VirtualJoint
 from .safe_yaml import read_yaml
 from .schema import check_sidecar
 from .transforms import rotation_log
@@ -114,34 +114,15 @@ def _read_sidecar(path: Path) -> dict:
     return dict(document.data)
 
 
-#: Keys of a task coordinate entry, by its ``type`` (README, "Task coordinates").
-TASK_KEYS = {
-    "position": {"name", "type", "frame", "axis"},
-    "rotation": {"name", "type", "frame", "axis"},
-    "euler": {"name", "type", "frame", "sequence", "index"},
-}
-
-
 def _task_coordinate(source: str, item: dict, name: str, frame: str) -> TaskCoordinate:
-    """One ``task_coordinates`` entry (its ``frame`` already checked to be on the platform)."""
+    """One ``task_coordinates`` entry (README, "Task coordinates"), its keys, type, sequence and
+    index already checked by the schema and its ``frame`` to be on the platform."""
     kind = item.get("type", "position")
-    if kind not in TASK_KEYS:
-        raise DescriptionError(source, f"task coordinate {name!r}: unknown type {kind!r} (use one of {sorted(TASK_KEYS)})")
-    unknown = sorted(set(item) - TASK_KEYS[kind])
-    if unknown:
-        raise DescriptionError(source, f"task coordinate {name!r} (type {kind}): unknown key(s) {unknown}; "
-                                       f"known keys: {sorted(TASK_KEYS[kind])}")
     if kind != "euler":
         axis = _unit(source, item.get("axis"), f"task coordinate {name!r} axis")
         return TaskCoordinate(name=name, frame=frame, axis_K=axis, kind=kind)
-    sequence = item.get("sequence")
-    if sequence not in EULER_SEQUENCES:
-        raise DescriptionError(source, f"task coordinate {name!r}: sequence {sequence!r} is not one of {list(EULER_SEQUENCES)} "
-                                       "(intrinsic axes, e.g. ZYX = yaw, pitch, roll)")
-    index = item.get("index")
-    if isinstance(index, bool) or index not in (0, 1, 2):
-        raise DescriptionError(source, f"task coordinate {name!r}: index {index!r} must be 0, 1 or 2 (the angle of {sequence})")
-    return TaskCoordinate(name=name, frame=frame, axis_K=np.zeros(3), kind="euler", sequence=sequence, index=index)
+    return TaskCoordinate(name=name, frame=frame, axis_K=np.zeros(3), kind="euler", sequence=str(item["sequence"]),
+                          index=int(item["index"]))
 
 
 def load_description(spec: str | Path, *, check_home: bool = True) -> Description:
