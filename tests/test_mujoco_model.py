@@ -19,7 +19,24 @@ from pkm_dyn.trajectory import description_samples, description_trajectory  # no
 
 from .conftest import REPO  # noqa: E402
 
-SPECS = sorted(str(p.relative_to(REPO)) for p in (REPO / "urdf").glob("*/*.yaml"))
+ALL_SPECS = sorted(str(p.relative_to(REPO)) for p in (REPO / "urdf").glob("*/*.yaml"))
+#: MuJoCo's kinematics implements position task coordinates only: the descriptions with angle
+#: task coordinates (the spherical 3-RRR, the Stewart pose variant) are refused in one line
+#: (test_descriptions_with_angle_task_coordinates_are_refused), the others checked here
+SPECS = [s for s in ALL_SPECS if all(t.kind == "position" for t in load_description(REPO / s).task_coordinates)]
+ANGLE_SPECS = [s for s in ALL_SPECS if s not in SPECS]
+
+
+@pytest.mark.parametrize("spec", ANGLE_SPECS)
+def test_descriptions_with_angle_task_coordinates_are_refused(spec: str) -> None:
+    from pkm_dyn.errors import DescriptionError
+
+    with pytest.raises(DescriptionError, match="reads position task coordinates .* only, this one is of type"):
+        build_mujoco_model(load_description(REPO / spec))
+
+
+def test_the_shipped_angle_descriptions_are_the_ones_set_apart() -> None:
+    assert ANGLE_SPECS == ["urdf/spherical_3rrr/spherical_3rrr.yaml", "urdf/stewart/stewart_pose.yaml"]
 
 
 @pytest.fixture(scope="module", params=SPECS)

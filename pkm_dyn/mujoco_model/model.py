@@ -231,13 +231,12 @@ def build_mujoco_model(description: Description, *, use_armature: bool = True,
     (:func:`inertia_mismatches`).
     """
     # MuJoCo's kinematics (:mod:`.kinematics`) implements position task coordinates, axis_K . p;
-    # a task coordinate with more to it is refused rather than read as one
+    # an angle (TaskCoordinate.kind rotation or euler) is refused rather than read as one
     for task in description.task_coordinates:
-        extra = sorted(set(getattr(task, "__dataclass_fields__", {})) - {"name", "frame", "axis_K"})
-        if extra:
+        if task.kind != "position":
             raise DescriptionError(description.sidecar_path,
                                    f"task coordinate {task.name!r}: the MuJoCo engine reads position task coordinates "
-                                   f"(axis . frame origin) only, this one also has {extra}")
+                                   f"(axis . frame origin) only, this one is of type {task.kind!r}")
     text = urdf_for_mujoco(description)
     try:
         spec = mujoco.MjSpec.from_string(text)
