@@ -13,13 +13,17 @@ import pytest
 pytest.importorskip("mujoco")
 
 from pkm_dyn.cli import main  # noqa: E402
+from pkm_dyn.description import load_description  # noqa: E402
 from pkm_dyn.harness.engines import parse_engines  # noqa: E402
 from pkm_dyn.harness.harness import EXACT_THRESHOLD_REL, run_validation  # noqa: E402
 from pkm_dyn.harness.plots import plot_fig3  # noqa: E402
 
 from .conftest import REPO, TRIMULE_SPEC  # noqa: E402
 
-SPECS = sorted(str(p.relative_to(REPO)) for p in (REPO / "urdf").glob("*/*.yaml"))
+#: MuJoCo reads position task coordinates only (tests/test_mujoco_model.py checks that the
+#: descriptions with angle task coordinates are refused in one line): those are left out here
+SPECS = [s for s in sorted(str(p.relative_to(REPO)) for p in (REPO / "urdf").glob("*/*.yaml"))
+         if all(t.kind == "position" for t in load_description(REPO / s).task_coordinates)]
 PAIRS = ("screw - pinocchio", "mujoco - pinocchio", "screw - mujoco")
 
 
