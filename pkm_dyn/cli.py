@@ -11,6 +11,7 @@ partial report).
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -19,6 +20,9 @@ from .errors import PkmDynError
 
 #: Exit status after Ctrl-C (128 + SIGINT, as a shell reports it).
 EXIT_INTERRUPTED = 130
+#: Exit status when stdout is a pipe whose reader closed early: 128 + SIGPIPE, as a shell reports a
+#: process killed by a broken pipe.
+EXIT_BROKEN_PIPE = 141
 
 
 class _Parser(argparse.ArgumentParser):
@@ -260,6 +264,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         after = "; no report was written or replaced" if args.command == "validate" else ""
         print(f"pkm-dyn: interrupted (Ctrl-C){after}", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except BrokenPipeError:  # the reader of stdout went away (`pkm-dyn list | head`): not an error of ours
+        try:  # point stdout at /dev/null, so that flushing it at exit fails no second time
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        except (OSError, ValueError, AttributeError):  # a stdout without a file descriptor
+            pass
+        return EXIT_BROKEN_PIPE
     except OSError as err:  # an unexpected failure to read or write a file: name it
         where = err.filename if err.filename is not None else "a file"
         print(f"pkm-dyn: error: {where}: {err.strerror or err}", file=sys.stderr)
