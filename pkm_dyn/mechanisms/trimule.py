@@ -68,6 +68,72 @@ SCREW_INERTIA_KG_M2 = 7.0e-5
 #: reflected inertia on the prismatic actuator: J (2 pi / lead)^2 [kg]
 REFLECTED_INERTIA_KG = (ROTOR_INERTIA_KG_M2 + SCREW_INERTIA_KG_M2) * (2.0 * math.pi / SCREW_LEAD_M) ** 2
 
+
+@dataclass(frozen=True)
+class FullParameters:
+    """What the ``full`` variant puts back, as parameters (the paper-level sensitivity study,
+    :mod:`pkm_dyn.harness.study`, generates variants from them). The defaults are the shipped
+    ``trimule_full`` files.
+
+    Attributes:
+        s_joint_mass_kg: mass of one S joint's three internal bodies together [kg] (> 0).
+        socket_share: the part of that mass in the socket (body c), the body welded to the
+            platform (0 < share < 1); the rest is split between bodies a and b as 0.9 : 0.6.
+        screw_lead_m: lead of each active limb's screw [m/rev] (> 0).
+        rotor_inertia_kg_m2, screw_inertia_kg_m2: rotor and screw inertia about the screw axis
+            [kg m^2] (>= 0); reflected on the prismatic actuator as J (2 pi / lead)^2 [kg].
+        gravity_m_s2: gravity along +z of K [m/s^2].
+    Each body's inertia scales with its mass (same shape).
+    """
+
+    s_joint_mass_kg: float = sum(body.mass_kg for _, body in S_BODIES)
+    socket_share: float = S_BODIES[2][1].mass_kg / sum(body.mass_kg for _, body in S_BODIES)
+    screw_lead_m: float = SCREW_LEAD_M
+    rotor_inertia_kg_m2: float = ROTOR_INERTIA_KG_M2
+    screw_inertia_kg_m2: float = SCREW_INERTIA_KG_M2
+    gravity_m_s2: float = GRAVITY_M_S2[2]
+
+    def __post_init__(self) -> None:
+        checks = (("s_joint_mass_kg", self.s_joint_mass_kg > 0.0), ("socket_share", 0.0 < self.socket_share < 1.0),
+                  ("screw_lead_m", self.screw_lead_m > 0.0), ("rotor_inertia_kg_m2", self.rotor_inertia_kg_m2 >= 0.0),
+                  ("screw_inertia_kg_m2", self.screw_inertia_kg_m2 >= 0.0), ("gravity_m_s2", True))
+        for name, ok in checks:
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and ok):
+                bound = {"s_joint_mass_kg": "> 0", "socket_share": "strictly between 0 and 1", "screw_lead_m": "> 0",
+                         "rotor_inertia_kg_m2": ">= 0", "screw_inertia_kg_m2": ">= 0", "gravity_m_s2": "finite"}[name]
+                raise ValueError(f"TriMule full variant: {name} must be {bound}, got {value!r}")
+
+    @property
+    def reflected_inertia_kg(self) -> float:
+        """(rotor + screw inertia) (2 pi / lead)^2 [kg] on each prismatic actuator."""
+        return (self.rotor_inertia_kg_m2 + self.screw_inertia_kg_m2) * (2.0 * math.pi / self.screw_lead_m) ** 2
+
+    @property
+    def mass_ratio(self) -> float:
+        """The three S joints' bodies over the platform's mass [-]."""
+        return 3.0 * self.s_joint_mass_kg / PLATFORM.mass_kg
+
+    @property
+    def socket_mass_kg(self) -> float:
+        """The three sockets (welded to the platform) together [kg]."""
+        return 3.0 * self.s_joint_mass_kg * self.socket_share
+
+    def s_bodies(self) -> tuple[tuple[str, BodyData], ...]:
+        """The S joint's internal bodies (a, b, c = socket) for these parameters."""
+        if (self.s_joint_mass_kg, self.socket_share) == (FullParameters.s_joint_mass_kg, FullParameters.socket_share):
+            return S_BODIES  # the shipped numbers, bit for bit
+        socket = self.s_joint_mass_kg * self.socket_share
+        rest = self.s_joint_mass_kg - socket
+        a_b = S_BODIES[0][1].mass_kg + S_BODIES[1][1].mass_kg
+        masses = (rest * S_BODIES[0][1].mass_kg / a_b, rest * S_BODIES[1][1].mass_kg / a_b, socket)
+        return tuple((tag, BodyData(m, tuple(i * m / body.mass_kg for i in body.inertia_diag_kg_m2), body.com_m))
+                     for (tag, body), m in zip(S_BODIES, masses))
+
+    def note(self) -> str:
+        return (f"S joints in the tree with internal bodies, welded to the platform; products of inertia on active-limb bodies; "
+                f"lead {self.screw_lead_m} m, rotor {self.rotor_inertia_kg_m2} kg m^2, screw {self.screw_inertia_kg_m2} kg m^2")
+
 # ---- trajectory (Eq. 11) -------------------------------------------------------------------------
 CIRCLE_RADIUS_M = 0.45
 CIRCLE_CENTER_M = (0.0, -0.145, 0.75)
@@ -213,10 +279,14 @@ def _with_products(body: BodyData, key: str) -> BodyData:
     return BodyData(body.mass_kg, body.inertia_diag_kg_m2, body.com_m, FULL_PRODUCTS[key])
 
 
-def build_urdf(variant: str = "paper") -> str:
+def build_urdf(variant: str = "paper", parameters: FullParameters | None = None) -> str:
     """URDF text of a TriMule variant: ``paper`` (independent chains, the paper's model),
     ``shared_frame`` (limbs 2, 3 hang from the rotary frame: the physical topology), ``full``
-    (paper topology with S-joint bodies in the tree, products of inertia)."""
+    (paper topology with S-joint bodies in the tree, products of inertia; ``parameters`` set
+    what it puts back, default :class:`FullParameters` ()."""
+    if parameters is not None and variant != "full":
+        raise ValueError("parameters apply to the full variant only")
+    parameters = parameters if parameters is not None else FullParameters()
     if variant not in VARIANTS:
         raise ValueError(f"variant must be one of {VARIANTS}")
     full = variant == "full"
@@ -267,7 +337,7 @@ def build_urdf(variant: str = "paper") -> str:
             R_rod = _rod_rotation(home, i)
             R_rel = R_rod.T @ home.R_platform
             parent = f"L{i}_S_rod"
-            for k, ((tag, body), axis) in enumerate(zip(S_BODIES, ((1.0, 0, 0), (0, 1.0, 0), (0, 0, 1.0)))):
+            for k, ((tag, body), axis) in enumerate(zip(parameters.s_bodies(), ((1.0, 0, 0), (0, 1.0, 0), (0, 0, 1.0)))):
                 child = f"L{i}_S{tag}"
                 u.link(child, body, comment=f"S{i} internal body {tag} (mass the paper neglects)")
                 u.joint(f"L{i}_S{tag}_joint", "revolute", parent, child, R=R_rel if k == 0 else None, axis=axis)
@@ -318,9 +388,12 @@ def build_csv_trajectory() -> str:
     return "\n".join(lines) + "\n"
 
 
-def build_sidecar(variant: str = "paper", csv: bool = False) -> str:
+def build_sidecar(variant: str = "paper", csv: bool = False, parameters: FullParameters | None = None) -> str:
     """YAML sidecar text for a TriMule variant; ``csv``: the CSV variant (the paper model on
-    ``trimule_csv.csv``)."""
+    ``trimule_csv.csv``); ``parameters``: the full variant's, as :func:`build_urdf`."""
+    if parameters is not None and variant != "full":
+        raise ValueError("parameters apply to the full variant only")
+    parameters = parameters if parameters is not None else FullParameters()
     stem = FILE_STEMS[variant]
     full = variant == "full"
     if csv and variant != "paper":
@@ -333,13 +406,13 @@ def build_sidecar(variant: str = "paper", csv: bool = False) -> str:
         f"urdf: {stem}.urdf",
         "base_link: base",
         "platform: {link: platform, reference_frame: A}",
-        f"gravity_m_s2: [{', '.join(repr(g) for g in GRAVITY_M_S2)}]  # docs/method.md: z points down, the robot hangs from its base",
+        f"gravity_m_s2: [{', '.join(repr(g) for g in (0.0, 0.0, parameters.gravity_m_s2))}]  # docs/method.md: z points down, the robot hangs from its base",
         "actuated_joints: [L1_P, L2_P, L3_P]",
     ]
     if full:
         lines.append(f"armature:  # reflected lead-screw + rotor inertia J (2 pi / lead)^2 [kg]")
         for i in (1, 2, 3):
-            lines.append(f"  L{i}_P: {REFLECTED_INERTIA_KG!r}")
+            lines.append(f"  L{i}_P: {parameters.reflected_inertia_kg!r}")
     lines.append("closures:")
     for i in (1, 2, 3):
         if full:
@@ -403,8 +476,11 @@ def build_sidecar(variant: str = "paper", csv: bool = False) -> str:
         notes.append("limbs 2 and 3 hang from the rotary frame, so each RPS point closure has one statically indeterminate row "
                      "(its force along s2); F_a is unchanged, F_c components Mc and Fs2 are indeterminate")
     if full:
-        notes.append(f"S joints in the tree with internal bodies, welded to the platform; products of inertia on active-limb bodies; "
-                     f"lead {SCREW_LEAD_M} m, rotor {ROTOR_INERTIA_KG_M2} kg m^2, screw {SCREW_INERTIA_KG_M2} kg m^2")
+        notes.append(parameters.note())
+        if parameters != FullParameters():
+            notes.append(f"generated for the sensitivity study: S-joint bodies {parameters.s_joint_mass_kg!r} kg per joint "
+                         f"(mass ratio {parameters.mass_ratio:.4g} of the platform), socket share {parameters.socket_share:.4g}, "
+                         f"gravity {parameters.gravity_m_s2!r} m/s^2 along +z")
     lines.append("notes:")
     lines += [f"  - {json.dumps(note)}" for note in notes]  # JSON strings are YAML strings: no ': ' surprises
     return "\n".join(lines) + "\n"
