@@ -36,6 +36,14 @@ class _Parser(argparse.ArgumentParser):
 SPEC_HELP = "a shipped description's name (pkm-dyn list), a sidecar .yaml, or a .urdf with a same-stem sidecar beside it"
 
 
+def _numbers(text: str) -> tuple[float, ...]:
+    """A comma-separated list of numbers (argparse type)."""
+    try:
+        return tuple(float(part) for part in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expects comma-separated numbers, got {text!r}") from None
+
+
 def _version() -> str:
     from importlib import metadata
 
@@ -214,6 +222,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--engines", default=None,
                    help="engines to run and compare pairwise: screw,pinocchio (default) or screw,pinocchio,mujoco "
                         "(needs pip install 'pkm-dyn[mujoco]')")
+    p.add_argument("--format", default="png", help="figure formats, comma-separated: png, svg, pdf (default: png; "
+                                                  "PNG is always written, report.md shows it)")
+    p.add_argument("--dpi", type=float, default=None, help="figure resolution [dots per inch], 20 to 1200 (default: 110)")
+    study = p.add_argument_group("paper-level sensitivity study (--level paper, default trimule_full only)")
+    study.add_argument("--study", action="store_true",
+                       help="also sweep the duration and the S-joint mass ratio; the report adds the share curves")
+    study.add_argument("--s-joint-mass", type=float, default=None,
+                       help="mass of one S joint's internal bodies [kg] (default 2.3)")
+    study.add_argument("--socket-share", type=float, default=None,
+                       help="part of it in the socket welded to the platform, 0 to 1 exclusive (default 0.348)")
+    study.add_argument("--screw-lead", type=float, default=None, help="screw lead [m/rev] (default 0.025)")
+    study.add_argument("--rotor-inertia", type=float, default=None, help="rotor inertia [kg m^2] (default 5e-5)")
+    study.add_argument("--study-durations", type=_numbers, default=(1.0, 2.0, 4.0, 8.0),
+                       help="durations T [s] of the duration sweep (default 1,2,4,8)")
+    study.add_argument("--study-mass-ratios", type=_numbers, default=(0.02, 0.05, 0.0862, 0.15, 0.25),
+                       help="S-joint mass ratios (S-joint bodies / platform mass) of the mass sweep "
+                            "(default 0.02,0.05,0.0862,0.15,0.25)")
+    study.add_argument("--study-samples", type=int, default=None,
+                       help="samples per study point (default 201)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=_validate)
     p = sub.add_parser("loads", help="design loads (actuators, motors, joint bearings, URDF limits) under the sidecar's "

@@ -93,6 +93,8 @@ class ValidationRun:
     reactions: ReactionComparison | None = None
     #: the third engine (``--engines ...,mujoco``): :class:`~.engines.ThirdEngine`, else None
     mujoco: "ThirdEngine | None" = None
+    #: the paper-level sensitivity study (:mod:`.study`), when one was run with this validation
+    study: object | None = None
 
     @property
     def passed(self) -> bool:
@@ -404,21 +406,85 @@ def verdict_line(run: ValidationRun) -> str:
     return f"FAIL ({'; '.join(reasons)})"
 
 
+#: the CLI options that set the generated TriMule full variant, and its parameter each sets
+STUDY_OPTIONS = {"s_joint_mass": ("--s-joint-mass", "s_joint_mass_kg"), "socket_share": ("--socket-share", "socket_share"),
+                 "screw_lead": ("--screw-lead", "screw_lead_m"), "rotor_inertia": ("--rotor-inertia", "rotor_inertia_kg_m2")}
+
+
+def study_parameters(args: argparse.Namespace):
+    """The description a paper-level CLI run validates and the study's base parameters:
+    ``args.spec`` and None unless a generator option (:data:`STUDY_OPTIONS`) or ``--study`` is
+    given; then a TriMule full variant generated from the options (only for ``--level paper``
+    on the default ``trimule_full``). Raises :class:`~pkm_dyn.errors.OptionError` naming the option."""
+    from pkm_dyn.errors import OptionError
+
+    given = {key: getattr(args, key, None) for key in STUDY_OPTIONS}
+    given = {key: value for key, value in given.items() if value is not None}
+    study = bool(getattr(args, "study", False))
+    if not given and not study:
+        return args.spec, None
+    option = "--study" if study else STUDY_OPTIONS[next(iter(given))][0]
+    if study and getattr(args, "trajectory", None) is not None:
+        raise OptionError("--study", "sweeps the duration of the description's own trajectory; it cannot run on --trajectory")
+    if args.level != "paper":
+        raise OptionError(option, "applies to the paper level only (add --level paper)")
+    if args.spec not in (None, DEFAULT_SPECS["paper"]) or getattr(args, "screw_spec", None) is not None:
+        raise OptionError(option, f"generates TriMule full variants: it runs on the default {DEFAULT_SPECS['paper']} only "
+                                  "(no SPEC, no --screw-spec)")
+    import dataclasses
+
+    from pkm_dyn.mechanisms.trimule import FullParameters
+
+    from .study import generated_description
+
+    values = {}
+    for key, value in given.items():
+        values[STUDY_OPTIONS[key][1]] = value
+    try:
+        base = dataclasses.replace(FullParameters(), **values)
+    except ValueError as err:
+        name = str(err).split(": ", 1)[1].split(" ")[0]
+        flag = next(o for o, p in STUDY_OPTIONS.values() if p == name)
+        raise OptionError(flag, str(err).split(": ", 1)[1]) from None
+    if study:
+        from .study import DEFAULT_STUDY_SAMPLES, check_study
+
+        check_study(args.study_durations, args.study_mass_ratios,
+                    args.study_samples if args.study_samples is not None else DEFAULT_STUDY_SAMPLES)
+    spec = generated_description(base) if given else args.spec
+    return spec, base
+
+
+def check_dpi(dpi: float | None) -> float:
+    """``--dpi`` checked: 20 to 1200 (default 110)."""
+    from pkm_dyn.errors import OptionError
+
+    if dpi is None:
+        return 110.0
+    if not (np.isfinite(dpi) and 20.0 <= dpi <= 1200.0):
+        raise OptionError("--dpi", f"must be between 20 and 1200, got {dpi!r}")
+    return float(dpi)
+
+
 def run_cli_validation(args: argparse.Namespace) -> int:
     """``pkm-dyn validate``: check the inputs and ``--out``, run, print the table, write the
     report (atomically), return 0 / 1."""
+    from .figures import parse_formats
     from .report import check_out_folder, run_record, write_report
 
     out = Path(args.out)
     check_out_folder(out)  # a bad --out fails before anything is solved, and nothing is created
     engines = parse_engines(getattr(args, "engines", None))
-    spec, trajectory, samples = args.spec, None, args.samples
+    formats = parse_formats(getattr(args, "format", "png"))
+    dpi = check_dpi(getattr(args, "dpi", None))
+    spec, base = study_parameters(args)
+    trajectory, samples = None, args.samples
     trajectory_file = getattr(args, "trajectory", None)
     if trajectory_file is not None:
         if args.duration is not None:
             raise OptionError("--duration", f"cannot change the trajectory of --trajectory {trajectory_file}: its times "
                                             "come from the file (use --samples to resample)")
-        spec = load_description(spec if spec is not None else default_spec(args.level))
+        spec = load_description(spec if spec is not None else default_spec(args.level)) if not isinstance(spec, Description) else spec
         if samples is not None:
             check_samples(samples, bodies=len(spec.massive_links()), limbs=len(spec.limbs), option="--samples")
         trajectory, samples = read_trajectory(trajectory_file, spec, samples=samples), None
@@ -428,6 +494,16 @@ def run_cli_validation(args: argparse.Namespace) -> int:
     for warning in setup.samples.warnings:
         print(f"pkm-dyn: warning: {warning}", file=sys.stderr)
     run = solve_validation(setup, show_progress=not args.quiet)
+    if getattr(args, "study", False):
+        import dataclasses
+
+        from .study import DEFAULT_STUDY_SAMPLES, run_study
+
+        study = run_study(base, base_duration_s=float(run.samples.time_s[-1] - run.samples.time_s[0]),
+                          durations_s=args.study_durations, mass_ratios=args.study_mass_ratios,
+                          samples=args.study_samples if args.study_samples is not None else DEFAULT_STUDY_SAMPLES,
+                          show_progress=not args.quiet)
+        run = dataclasses.replace(run, study=study)
     d = run.description
     print(f"{d.name}: {run.samples.count} samples over {run.samples.time_s[-1]:.3g} s, level {run.level}, "
           f"threshold max|res|/peak < {run.comparison.threshold_rel:g}")
@@ -438,10 +514,16 @@ def run_cli_validation(args: argparse.Namespace) -> int:
     if run.ablation:
         print("\nablation (max |residual| / peak, each simplification alone):")
         print(format_ablation(run))
+    if run.study is not None:
+        from .study import format_study
+
+        print(f"\nsensitivity study ({run.study.samples} samples a point; worst max |residual| / peak over F_a / F_c "
+              "of each simplification alone):")
+        print(format_study(run.study))
     if run.mujoco is not None:
         print(format_pairs(run))
     sys.stdout.flush()
-    paths = write_report(run, out, run_record(run, getattr(args, "argv", None)))
+    paths = write_report(run, out, run_record(run, getattr(args, "argv", None)), formats=formats, dpi=dpi)
     print(f"\n{verdict_line(run)}; report in {paths['residuals.json'].parent}")
     sys.stdout.flush()
     return 0 if run.passed else 1

@@ -4,13 +4,14 @@ Files: ``residuals.json`` (per-channel statistics, verdict, assumptions, indeter
 function of the inputs, byte-identical across identical runs), ``run.json`` (what varies from
 run to run: the tool version, the date, the command line, timings; it also marks the folder as
 a pkm-dyn report), ``timeseries.csv`` (time and both solvers' F_a and F_c, units in the
-headers), ``fig3_forces.png``, ``residuals.png``, ``reaction_residuals.png`` (the joint
-reactions' residuals) and ``joint_reactions.csv`` (both solvers' reactions, in K and in each child
+headers), the figures ``forces``, ``residuals``, ``reaction_residuals`` (the joint reactions'
+residuals), each as ``.png`` or the formats asked for (``--format png,svg,pdf``), and ``joint_reactions.csv`` (both solvers' reactions, in K and in each child
 frame), ``report.md`` (the tables and the assumptions), ``pinocchio_model.npz`` / ``.csv`` (the
-reference model's joint motion, closure forces and residuals), and for the paper level
-``ablation.png``. With ``--engines ...,mujoco`` also ``mujoco_model.csv`` (MuJoCo's joint
-motion, closure forces, residuals and soft answer) and ``mujoco_soft.png``; the third engine's
-pairs are in ``residuals.json`` (:mod:`.engines`).
+reference model's joint motion, closure forces and residuals), for the paper level
+``ablation``, and with a sensitivity study (``--study``) ``sensitivity_duration`` and
+``sensitivity_mass_ratio``. With ``--engines ...,mujoco`` also ``mujoco_model.csv`` (MuJoCo's
+joint motion, closure forces, residuals and soft answer) and the figure ``mujoco_soft``; the
+third engine's pairs are in ``residuals.json`` (:mod:`.engines`).
 
 A report cannot lie: every file is written into a temporary folder beside ``--out`` and the
 folder is renamed into place only when complete (an existing report is first renamed aside whole,
@@ -41,6 +42,7 @@ from .compare_reactions import format_reaction_table
 from .engines import format_pairs, plot_soft_constraints
 from .engines import json_section as engines_json
 from .harness import ASSUMPTION_FLAGS, ValidationRun, format_ablation, verdict_line
+from .figures import DEFAULT_DPI, parse_formats, save_figure
 from .plots import plot_ablation, plot_fig3, plot_reaction_residuals, plot_residuals
 
 #: The file that marks a folder as a pkm-dyn report (with ``"tool": "pkm-dyn"`` inside).
@@ -93,6 +95,8 @@ def residuals_json(run: ValidationRun) -> dict:
              "max_rel": {s.channel: s.max_rel for s in row.comparison.channels}}
             for row in run.ablation
         ]
+    if run.study is not None:
+        doc["study"] = run.study.as_json()
     return doc
 
 
@@ -125,6 +129,17 @@ def report_markdown(run: ValidationRun) -> str:
                   "![MuJoCo soft constraints](mujoco_soft.png)", ""]
     if run.ablation:
         lines += ["## Ablation: each simplification alone (max |residual| / peak)", "", "```", format_ablation(run), "```", ""]
+    if run.study is not None:
+        from .study import format_study
+
+        lines += ["## Sensitivity study: the share of each simplification", "",
+                  f"Each row is a paper-level run of a generated TriMule full variant ({run.study.samples} samples); a share is "
+                  "the worst max |residual| / peak over the F_a (F_c) channels with that simplification alone. The duration "
+                  f"sweep keeps the parameters; the mass sweep (S-joint bodies / platform mass) keeps T = "
+                  f"{run.study.base_duration_s:g} s and the socket share.", "",
+                  "```", format_study(run.study), "```", "",
+                  "![share against the duration](sensitivity_duration.png)", "",
+                  "![share against the S-joint mass ratio](sensitivity_mass_ratio.png)", ""]
     lines += ["## Assumptions", ""] + [f"- {a}" for a in doc["assumptions"]] + [""]
     if doc.get("indeterminate_closure_rows") or run.candidate.indeterminate_constraints:
         lines += ["## Static indeterminacy", "",
@@ -133,7 +148,7 @@ def report_markdown(run: ValidationRun) -> str:
                   f"- closure rows with minimum-norm forces: {', '.join(doc['indeterminate_closure_rows']) or 'none'}",
                   f"- {'the two agree' if doc['indeterminacy']['agree'] else 'FAIL: ' + doc['indeterminacy']['disagreement']}",
                   ""]
-    lines += ["![Fig. 3](fig3_forces.png)", "", "![residuals](residuals.png)", ""]
+    lines += ["![forces](forces.png)", "", "![residuals](residuals.png)", ""]
     if run.ablation:
         lines += ["![ablation](ablation.png)", ""]
     return "\n".join(lines)
@@ -284,28 +299,32 @@ def _publish(staging: Path, out: Path) -> None:
                       "replacing it)")
 
 
-def _write_files(run: ValidationRun, folder: Path, residuals: str, marker: str) -> dict[str, Path]:
+def _write_files(run: ValidationRun, folder: Path, residuals: str, marker: str, formats: tuple[str, ...],
+                 dpi: float) -> dict[str, Path]:
     """Every report file into ``folder`` (the staging folder); returns them by name."""
     paths = {"residuals.json": folder / "residuals.json"}
     paths["residuals.json"].write_text(residuals)
     paths["timeseries.csv"] = write_csv(folder / "timeseries.csv", timeseries_columns(run))
-    paths["fig3_forces.png"] = folder / "fig3_forces.png"
-    plot_fig3(run).savefig(paths["fig3_forces.png"], dpi=110)
-    paths["residuals.png"] = folder / "residuals.png"
-    plot_residuals(run).savefig(paths["residuals.png"], dpi=110)
+    figures = [("forces", plot_fig3), ("residuals", plot_residuals)]
     if run.reactions is not None:
         columns = {"time [s]": run.reference.forces.time_s}
         columns.update(run.candidate.reactions.columns())
         columns.update(run.reference.reactions.columns())
         paths["joint_reactions.csv"] = write_csv(folder / "joint_reactions.csv", columns)
-        paths["reaction_residuals.png"] = folder / "reaction_residuals.png"
-        plot_reaction_residuals(run).savefig(paths["reaction_residuals.png"], dpi=110)
+        figures.append(("reaction_residuals", plot_reaction_residuals))
     if run.ablation:
-        paths["ablation.png"] = folder / "ablation.png"
-        plot_ablation(run).savefig(paths["ablation.png"], dpi=110)
+        figures.append(("ablation", plot_ablation))
     if run.mujoco is not None and run.mujoco.result.soft is not None:
-        paths["mujoco_soft.png"] = folder / "mujoco_soft.png"
-        plot_soft_constraints(run).savefig(paths["mujoco_soft.png"], dpi=110)
+        figures.append(("mujoco_soft", plot_soft_constraints))
+    if run.study is not None:
+        from .study_plots import plot_study_duration, plot_study_mass_ratio
+
+        figures += [("sensitivity_duration", lambda r: plot_study_duration(r.study, r.description.name)),
+                    ("sensitivity_mass_ratio", lambda r: plot_study_mass_ratio(r.study, r.description.name))]
+    # report.md links the PNGs: they are always written, the other formats beside them
+    formats = ("png",) + tuple(f for f in formats if f != "png")
+    for stem, plot in figures:
+        paths.update(save_figure(plot(run), folder, stem, formats, dpi))
     # the reference model's full record: q, v, a of every tree joint, closure forces, residuals
     if run.mujoco is not None:  # the third engine's record: joint motion, closure forces, residuals
         paths["mujoco_model.csv"] = write_csv(folder / "mujoco_model.csv", run.mujoco.result.columns())
@@ -320,17 +339,21 @@ def _write_files(run: ValidationRun, folder: Path, residuals: str, marker: str) 
     return paths
 
 
-def write_report(run: ValidationRun, out_dir: Path, record: dict | None = None) -> dict[str, Path]:
+def write_report(run: ValidationRun, out_dir: Path, record: dict | None = None, *,
+                 formats: str | tuple[str, ...] = ("png",), dpi: float = DEFAULT_DPI) -> dict[str, Path]:
     """Write every report file into a temporary folder beside ``out_dir`` and rename it to
     ``out_dir`` when complete (module docstring); return the files by name, under ``out_dir``.
 
     ``record``: the ``run.json`` document (default :func:`run_record` without a command line).
+    ``formats``: the figures' formats (``"png,svg,pdf"`` or a tuple; PNG is always written, the
+    report links it); ``dpi``: their resolution [dots per inch].
     Raises :class:`~pkm_dyn.errors.OptionError` for an ``out_dir`` that is not empty and not a
     report, :class:`~pkm_dyn.errors.PkmDynError` naming the path for any other failure to write.
     """
     out = Path(out_dir)
     target = Path(os.path.abspath(out))  # "." and ".." resolved: renames need a real name
     check_out_folder(out)
+    formats = parse_formats(formats)
     record = run_record(run) if record is None else record
     # both JSON documents are checked strict before anything is created
     residuals = strict_json(residuals_json(run), out / "residuals.json")
@@ -340,7 +363,7 @@ def write_report(run: ValidationRun, out_dir: Path, record: dict | None = None) 
         target.parent.mkdir(parents=True, exist_ok=True)
         staging = Path(tempfile.mkdtemp(prefix=f".{target.name}.pkm-dyn-tmp-", dir=target.parent))
         staging.chmod(0o777 & ~_umask())  # mkdtemp's 0700 would hide the published report from others
-        paths = _write_files(run, staging, residuals, marker)
+        paths = _write_files(run, staging, residuals, marker, formats, float(dpi))
         _publish(staging, target)
         staging = None
     except OSError as err:

@@ -18,6 +18,7 @@ from pathlib import Path
 from pkm_dyn.description import Description, load_description
 from pkm_dyn.errors import OptionError
 
+from .limits import check_duration, check_samples
 from .harness import ASSUMPTION_FLAGS, ValidationRun, prepare_validation, solve_validation
 from .progress import ProgressBar
 
@@ -114,14 +115,24 @@ def study_point(parameters, duration_s: float, samples: int) -> StudyPoint:
     return StudyPoint(duration_s=float(duration_s), parameters=parameters, shares=shares_of(run), passed=run.passed)
 
 
-def _check_values(values, option: str, positive: bool = True) -> tuple[float, ...]:
+def _check_values(values, option: str, upper: float) -> tuple[float, ...]:
     try:
         out = tuple(float(v) for v in values)
     except (TypeError, ValueError):
         raise OptionError(option, f"expects numbers, got {values!r}") from None
-    if not out or any(not (v > 0.0 and v < 1e6) for v in out):
-        raise OptionError(option, f"expects one or more positive numbers below 1e6, got {list(values)!r}")
+    if not out or any(not (0.0 < v <= upper) for v in out):
+        raise OptionError(option, f"expects one or more numbers in (0, {upper:g}], got {list(values)!r}")
     return out
+
+
+def check_study(durations_s, mass_ratios, samples) -> tuple[tuple[float, ...], tuple[float, ...], int]:
+    """The sweeps and the sample count checked, each error naming its option (``--study-durations``,
+    ``--study-mass-ratios``, ``--study-samples``): durations within the trajectory bounds
+    (:mod:`.limits`), mass ratios in (0, 10], samples within the sample bounds."""
+    durations_s = tuple(check_duration(T, option="--study-durations") for T in _check_values(durations_s, "--study-durations", 1e6))
+    mass_ratios = _check_values(mass_ratios, "--study-mass-ratios", 10.0)
+    samples = check_samples(samples, bodies=24, limbs=4, option="--study-samples")
+    return durations_s, mass_ratios, samples
 
 
 def run_study(base=None, *, base_duration_s: float = 2.0, durations_s=DEFAULT_DURATIONS_S,
@@ -141,8 +152,7 @@ def run_study(base=None, *, base_duration_s: float = 2.0, durations_s=DEFAULT_DU
     from pkm_dyn.mechanisms import trimule
 
     base = base if base is not None else trimule.FullParameters()
-    durations_s = _check_values(durations_s, "--study-durations")
-    mass_ratios = _check_values(mass_ratios, "--study-mass-ratios")
+    durations_s, mass_ratios, samples = check_study(durations_s, mass_ratios, samples)
     bar = ProgressBar("sensitivity study", enabled=show_progress)
     total = len(durations_s) + len(mass_ratios)
     done = 0
