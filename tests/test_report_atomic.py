@@ -243,7 +243,7 @@ def test_two_processes_on_one_out_leave_one_complete_report(tmp_path: Path) -> N
                  for c in commands]
     for p in processes:
         _, err = p.communicate(timeout=300)
-        assert p.returncode in (0, 1), err  # the shipped paper-level study fails its 5 % bound (README)
+        assert p.returncode in (0, 1), err  # the shipped paper-level study (FullParameters(), T = 2 s) fails its 5 % bound (README)
     record = json.loads((out / "run.json").read_text())
     paper = "paper" in record["command"]
     assert set(os.listdir(out)) == REPORT_FILES | ({"ablation.png"} if paper else set())

@@ -86,7 +86,11 @@ def test_paper_level_reports_the_ablation(tmp_path: Path) -> None:
     status = main(["validate", "--level", "paper", "--out", str(tmp_path / "out"), "--samples", "201", "--quiet"])
     doc = json.loads((tmp_path / "out" / "residuals.json").read_text())
     assert doc["level"] == "paper" and doc["description"].endswith("trimule_full.yaml")
-    # the shipped study fails the 5 % bound (README): the S-joint bodies alone take more than it
+    # the shipped study fails the 5 % bound (README): the S-joint bodies alone take more than it.
+    # This verdict pins the shipped trimule_full parameters (FullParameters(): S-joint bodies
+    # 2.3 kg per joint, socket share 0.35, lead 0.025 m, rotor 5e-5 kg m^2, g = 9.81 m/s^2) and
+    # the sidecar's T = 2 s: the sensitivity study shows lighter S joints (mass ratio 0.02) still
+    # fail through the screw drives, and slower motion raises the S-joint share
     assert status == 1 and doc["passed"] is False
     s_joints = next(row for row in doc["ablation"] if row["label"].startswith("neglect_s_joint_bodies"))
     assert max(s_joints["max_rel"].values()) > doc["threshold_rel"]

@@ -112,7 +112,8 @@ def study_point(parameters, duration_s: float, samples: int) -> StudyPoint:
     """Generate the variant, run the paper level with its ablation, keep the shares."""
     setup = prepare_validation(generated_description(parameters), level="paper", duration_s=duration_s, samples=samples)
     run = solve_validation(setup, show_progress=False)
-    return StudyPoint(duration_s=float(duration_s), parameters=parameters, shares=shares_of(run), passed=run.passed)
+    ran_s = float(run.samples.time_s[-1] - run.samples.time_s[0])  # the duration as run, not as asked
+    return StudyPoint(duration_s=ran_s, parameters=parameters, shares=shares_of(run), passed=run.passed)
 
 
 def _check_values(values, option: str, upper: float) -> tuple[float, ...]:
