@@ -48,7 +48,7 @@ def test_report_shape(exact_report: tuple[int, Path]) -> None:
     assert header[0] == "time [s]" and "screw F_a1 L1_P [N]" in header and "pinocchio F_c1 Mc [N m]" in header
     table = np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1)
     assert table.shape == (201, 13)
-    for png in ("fig3_forces.png", "residuals.png"):
+    for png in ("forces.png", "residuals.png"):
         data = (out / png).read_bytes()
         assert data.startswith(PNG_MAGIC) and len(data) > 20_000, png  # a real plot, not an empty canvas
     assert "PASS" in (out / "report.md").read_text()

@@ -104,6 +104,13 @@ def _did_you_mean(name: Any, names: Iterable[str]) -> str:
     return f" (did you mean {close[0]!r}?)" if close else ""
 
 
+def _label(source: str, value: Any, what: str) -> str:
+    """A readable label: a non-empty single-line string of at most 60 characters."""
+    if not isinstance(value, str) or not value.strip() or "\n" in value or len(value) > 60:
+        raise DescriptionError(source, f"{what}: must be a non-empty one-line text of at most 60 characters, got {value!r}")
+    return value.strip()
+
+
 def _read_sidecar(path: Path) -> dict:
     """The sidecar's data, read safely (:mod:`.safe_yaml`), free of `pkm-dyn init` placeholders,
     and checked against the published schema (:mod:`.schema`): every key known, of the right
@@ -180,7 +187,17 @@ def load_description(spec: str | Path, *, check_home: bool = True) -> Descriptio
 
     # --- actuation --------------------------------------------------------------------------
     actuated = []
-    for name in _list(sc, data["actuated_joints"], "actuated_joints"):
+    labels: dict[str, str] = {}
+    for index, item in enumerate(_list(sc, data["actuated_joints"], "actuated_joints")):
+        name = item
+        if isinstance(item, dict):  # {joint: NAME, label: "limb 1 actuator"}
+            unknown = sorted(set(item) - {"joint", "label"})
+            if unknown or "joint" not in item:
+                raise DescriptionError(sc, f"actuated_joints[{index}]: a mapping needs 'joint' and may have 'label'; "
+                                           f"got keys {sorted(item)}")
+            name = item["joint"]
+            if "label" in item:
+                labels[str(name)] = _label(sc, item["label"], f"actuated_joints[{index}].label")
         joint = need_joint(name, "actuated_joints")
         if not joint.is_moving:
             raise DescriptionError(sc, f"actuated_joints: joint {name!r} is fixed in {urdf_path.name}; an actuated joint must move")
@@ -242,6 +259,8 @@ def load_description(spec: str | Path, *, check_home: bool = True) -> Descriptio
             vlink = need_link(vitem.get("link"), f"limb {name!r} virtual joint {vname!r} link")
             axis = _unit(sc, vitem.get("axis"), f"limb {name!r} virtual joint {vname!r} axis")
             point = _vector(sc, vitem.get("point_m", [0.0, 0.0, 0.0]), 3, f"limb {name!r} virtual joint {vname!r} point_m")
+            if "label" in vitem:
+                labels[vname] = _label(sc, vitem["label"], f"limb {name!r} virtual joint {vname!r} label")
             virtual.append(VirtualJoint(name=vname, type=vtype, link=vlink, axis=axis, point_m=point))
         tree = tuple(j.name for j in path_joints(base, tip, joints) if j.is_moving)
         chain_bodies = {base} | {joints[j].child for j in tree}
@@ -401,6 +420,7 @@ def load_description(spec: str | Path, *, check_home: bool = True) -> Descriptio
         platform_link=platform_link,
         reference_frame=reference_frame,
         actuated_joints=tuple(actuated),
+        labels=labels,
         armature=armature,
         closures=closures,
         limbs=limbs,

@@ -266,6 +266,8 @@ class Description:
         notes: free-text assumptions the description states.
         loads: external loads (payload, process wrench; :mod:`.loads`), taken by both solvers.
         transmission: actuated joint -> its lead screw or gear and rotor (the loads report).
+        labels: actuated or virtual joint name -> a readable name for figures and tables (the
+            sidecar's optional ``label:``, e.g. "limb 1 actuator"); see :meth:`label`.
     """
 
     name: str
@@ -290,9 +292,14 @@ class Description:
     loads: ExternalLoads = NO_LOADS
     transmission: dict[str, Transmission] = field(default_factory=dict)
     urdf_text: str = field(default="", repr=False)
+    labels: dict[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "gravity_m_s2", _frozen_array(self.gravity_m_s2, (3,)))
+
+    def label(self, joint: str) -> str:
+        """The readable name of an actuated or virtual joint: its sidecar ``label``, else its name."""
+        return self.labels.get(joint, joint)
 
     # ---- derived, cheap queries -------------------------------------------------------------
     @property

@@ -1,7 +1,9 @@
-"""Figures of a validation run: the paper's Fig. 3 layout and the residuals.
+"""Figures of a validation run: the forces (the paper's Fig. 3 layout) and the residuals.
 
 Built on ``matplotlib.figure.Figure`` (no pyplot state, no backend switch), so they work headless
-and inside notebooks alike."""
+and inside notebooks alike. Panels are named by the sidecar's ``label`` of each actuated and
+virtual joint (:meth:`pkm_dyn.description.Description.label`); the layout is matplotlib's
+constrained layout, so two-line titles, the caption and the suptitle never overlap."""
 from __future__ import annotations
 
 import numpy as np
@@ -10,11 +12,34 @@ from matplotlib.figure import Figure
 from .compare import channel_labels, stacked
 
 LETTERS = "abcdefghijkl"
+#: A channel whose max |residual| / peak is below this is round-off, drawn as such (a fixed
+#: y-range and a note) rather than auto-scaled into what looks like a signal. Round-off measured
+#: on the shipped descriptions at the exact level stays below 3e-13 of peak (condition numbers
+#: 5-31); 1e-11 leaves a margin of 30 for worse-conditioned mechanisms, while the smallest
+#: modelling difference the exact level must catch (0.1 % of a mass) is ~1e-4.
+ROUND_OFF_REL = 1e-11
+#: The sign convention, in every forces and residuals figure (docs/method.md, "Conventions").
+SIGN_CAPTION = ("F_a: generalised force of each actuated joint, positive when it pushes along the joint's positive "
+                "direction; F_c: the force (couple) each locked virtual joint carries along (about) its axis, positive "
+                "along the axis; residual = screw theory - Pinocchio")
 
 
 def _grid(count: int) -> tuple[int, int]:
     cols = 3 if count > 2 else count
     return int(np.ceil(count / cols)), cols
+
+
+def _panel_name(run, channel: str, joint: str) -> str:
+    """``F_a1 limb 1 actuator (L1_P)`` with a sidecar label, ``F_a1 L1_P`` without."""
+    label = run.description.label(joint)
+    return f"{channel} {label} ({joint})" if label != joint else f"{channel} {joint}"
+
+
+def _figure_title(run, what: str) -> str:
+    """The suptitle; "Fig. 3" only for the TriMule, whose figure it reproduces."""
+    name = run.description.name
+    paper = " (the paper's Fig. 3)" if name.startswith("TriMule") and what.startswith("actuation") else ""
+    return f"{name}: {what}{paper}, {run.level} level"
 
 
 def _quantity(channel: str, unit: str) -> str:
@@ -32,7 +57,7 @@ def plot_fig3(run) -> Figure:
     R, C = stacked(ref), stacked(cand)
     third = stacked(run.mujoco.result.forces) if getattr(run, "mujoco", None) is not None else None
     rows, cols = _grid(len(labels))
-    fig = Figure(figsize=(4.2 * cols, 3.2 * rows))
+    fig = Figure(figsize=(4.2 * cols, 3.2 * rows + 0.5), layout="constrained")
     axes = fig.subplots(rows, cols, squeeze=False, sharex=True)
     t = ref.time_s
     cand_label = "screw theory (paper's assumptions)" if run.level == "paper" else "screw theory (Eqs. 9-10)"
@@ -42,7 +67,7 @@ def plot_fig3(run) -> Figure:
         ax.plot(t, C[:, k], color="tab:red", lw=1.2, ls="--", label=cand_label)
         if third is not None:
             ax.plot(t, third[:, k], color="tab:green", lw=1.0, ls=":", label="MuJoCo (own URDF parser and dynamics)")
-        ax.set_title(f"({LETTERS[k]}) {channel} {name}", fontsize=10)
+        ax.set_title(f"({LETTERS[k]}) {_panel_name(run, channel, name)}", fontsize=9)
         ax.set_ylabel(f"{_quantity(channel, unit)} [{unit}]")
         ax.grid(alpha=0.3)
     for ax in axes.flat[len(labels):]:
@@ -50,8 +75,8 @@ def plot_fig3(run) -> Figure:
     for ax in axes[-1]:
         ax.set_xlabel("time t [s]")
     axes.flat[0].legend(fontsize=8, loc="best")
-    fig.suptitle(f"{run.description.name}: actuation and constraint forces ({run.level} level)", fontsize=11)
-    fig.tight_layout()
+    fig.suptitle(_figure_title(run, "actuation and constraint forces"), fontsize=11)
+    fig.supxlabel(SIGN_CAPTION, fontsize=7, wrap=True)
     return fig
 
 
@@ -61,9 +86,10 @@ def plot_residuals(run) -> Figure:
     labels = channel_labels(run.reference.forces)
     residual = run.comparison.residual
     rows, cols = _grid(len(labels))
-    fig = Figure(figsize=(4.2 * cols, 3.0 * rows))
+    fig = Figure(figsize=(4.2 * cols, 3.2 * rows + 0.5), layout="constrained")
     axes = fig.subplots(rows, cols, squeeze=False, sharex=True)
     t = run.reference.forces.time_s
+    threshold = run.comparison.threshold_rel
     for k, ((channel, name, unit), stats) in enumerate(zip(labels, run.comparison.channels)):
         ax = axes.flat[k]
         magnitude = np.abs(residual[:, k])
@@ -71,28 +97,40 @@ def plot_residuals(run) -> Figure:
         ax.semilogy(t, np.where(magnitude > 0.0, magnitude, np.nan), color="tab:blue", lw=1.0)
         positive = magnitude[magnitude > 0.0]
         floor = 1e-17 * stats.scale  # below double-precision resolution of the channel
-        top = max(3.0 * run.comparison.threshold_rel * stats.scale, 3.0 * positive.max() if positive.size else 0.0)
-        ax.set_ylim(bottom=max(floor, 0.3 * positive.min()) if positive.size else floor, top=top)  # threshold in view
-        ax.axhline(run.comparison.threshold_rel * stats.scale, color="tab:red", ls=":", lw=1.0,
-                   label=f"threshold {run.comparison.threshold_rel:g} x peak")
-        note = "" if stats.compared else " (indeterminate, not compared)"
-        ax.set_title(f"({LETTERS[k]}) {channel} {name}: max {stats.max_rel:.1e} of peak{note}", fontsize=9)
+        ax.axhline(threshold * stats.scale, color="tab:red", ls=":", lw=1.0, label=f"threshold {threshold:g} x peak")
+        round_off = stats.max_rel < ROUND_OFF_REL
+        if round_off:
+            # a fixed range from the double-precision floor to above the threshold: the noise stays
+            # at the bottom, flat, and the note says what it is
+            ax.set_ylim(bottom=floor, top=max(3.0 * threshold, 1e-6) * stats.scale)
+            ax.text(0.5, 0.5, f"round-off: max |res|/peak = {stats.max_rel:.0e}", transform=ax.transAxes,
+                    ha="center", va="center", fontsize=8, bbox=dict(boxstyle="round", fc="white", ec="0.7"))
+        else:
+            top = max(3.0 * threshold * stats.scale, 3.0 * positive.max() if positive.size else 0.0)
+            ax.set_ylim(bottom=max(floor, 0.3 * positive.min()) if positive.size else floor, top=top)  # threshold in view
+        if not stats.compared:
+            summary = "indeterminate: not compared"
+        elif round_off:
+            summary = "round-off only"
+        else:
+            summary = f"max {stats.max_rel:.1e} of peak"
+        ax.set_title(f"({LETTERS[k]}) {_panel_name(run, channel, name)}\n{summary}", fontsize=9)
         ax.set_ylabel(f"|residual| [{unit}]")
         ax.grid(alpha=0.3, which="both")
     for ax in axes.flat[len(labels):]:
         ax.set_visible(False)
     for ax in axes[-1]:
         ax.set_xlabel("time t [s]")
-    axes.flat[0].legend(fontsize=8, loc="best")
-    fig.suptitle(f"{run.description.name}: |screw - Pinocchio| ({run.level} level)", fontsize=11)
-    fig.tight_layout()
+    axes.flat[0].legend(fontsize=8, loc="upper right")
+    fig.suptitle(_figure_title(run, "|screw theory - Pinocchio|"), fontsize=11)
+    fig.supxlabel(SIGN_CAPTION, fontsize=7, wrap=True)
     return fig
 
 
 def plot_ablation(run) -> Figure:
     """Bar chart: worst max |residual| / peak per channel for each simplification alone."""
     channels = [c.channel for c in run.comparison.channels]
-    fig = Figure(figsize=(9.5, 4.6))
+    fig = Figure(figsize=(9.5, 4.6), layout="constrained")
     ax = fig.subplots()
     width = 0.8 / max(len(run.ablation), 1)
     x = np.arange(len(channels))
@@ -106,7 +144,6 @@ def plot_ablation(run) -> Figure:
     ax.axhline(run.comparison.threshold_rel, color="tab:red", ls=":", lw=1.0)
     ax.legend(fontsize=7, ncol=3, loc="upper center", bbox_to_anchor=(0.5, -0.12))
     ax.set_title(f"{run.description.name}: share of each simplification (threshold dotted)", fontsize=10)
-    fig.tight_layout()
     return fig
 
 

@@ -407,7 +407,10 @@ def build_sidecar(variant: str = "paper", csv: bool = False, parameters: FullPar
         "base_link: base",
         "platform: {link: platform, reference_frame: A}",
         f"gravity_m_s2: [{', '.join(repr(g) for g in (0.0, 0.0, parameters.gravity_m_s2))}]  # docs/method.md: z points down, the robot hangs from its base",
-        "actuated_joints: [L1_P, L2_P, L3_P]",
+        "actuated_joints:  # the lead-screw limbs; label: the name figures and tables show",
+        "  - {joint: L1_P, label: limb 1 actuator}",
+        "  - {joint: L2_P, label: limb 2 actuator}",
+        "  - {joint: L3_P, label: limb 3 actuator}",
     ]
     if full:
         lines.append(f"armature:  # reflected lead-screw + rotor inertia J (2 pi / lead)^2 [kg]")
@@ -426,9 +429,10 @@ def build_sidecar(variant: str = "paper", csv: bool = False, parameters: FullPar
         "  - {name: limb3, closure: S3}",
         "  - name: limb4",
         "    virtual_joints:  # docs/method.md: R about c = (x * s2)/|x * s2| through O, P along s2, P along n = s2 * s",
-        "      - {name: Mc, type: revolute, link: rotary_frame, axis: [0.0, -1.0, 0.0], point_m: [0.0, 0.0, 0.0]}",
-        "      - {name: Fs2, type: prismatic, link: rotary_frame, axis: [0.0, 0.0, 1.0]}",
-        "      - {name: Fn, type: prismatic, link: sleeve, axis: [1.0, 0.0, 0.0]}",
+        "      - {name: Mc, type: revolute, link: rotary_frame, axis: [0.0, -1.0, 0.0], point_m: [0.0, 0.0, 0.0],",
+        "         label: constraint couple about c}",
+        "      - {name: Fs2, type: prismatic, link: rotary_frame, axis: [0.0, 0.0, 1.0], label: constraint force along s2}",
+        "      - {name: Fn, type: prismatic, link: sleeve, axis: [1.0, 0.0, 0.0], label: constraint force along n}",
     ]
     if variant == "shared_frame":
         lines.append("body_owners: {rotary_frame: limb4}  # on the chains of limbs 2, 3 and 4; the paper moves it with limb 4")

@@ -1,0 +1,113 @@
+"""Report figures: sidecar labels on the panels, the sign convention in the caption, "Fig. 3"
+only for the TriMule, round-off drawn as round-off, titles that never overlap."""
+from __future__ import annotations
+
+import itertools
+from pathlib import Path
+
+import pytest
+import yaml
+
+from pkm_dyn.description import load_description
+from pkm_dyn.errors import DescriptionError
+from pkm_dyn.harness.harness import run_validation
+from pkm_dyn.harness.plots import ROUND_OFF_REL, SIGN_CAPTION, plot_fig3, plot_residuals
+
+TRIMULE_DIR = Path(__file__).resolve().parents[1] / "urdf" / "trimule"
+
+
+@pytest.fixture(scope="module")
+def shared_frame_run():
+    # exact level: round-off on four channels, two statically indeterminate ones
+    return run_validation("trimule_shared_frame", samples=21, show_progress=False)
+
+
+@pytest.fixture(scope="module")
+def paper_run():
+    return run_validation("trimule_full", level="paper", samples=21, show_progress=False)
+
+
+def test_the_trimule_sidecars_label_their_channels() -> None:
+    d = load_description("trimule")
+    assert d.label("L1_P") == "limb 1 actuator" and d.label("Mc") == "constraint couple about c"
+    assert d.label("R1") == "R1"  # a joint without a label keeps its name
+
+
+def _edited_copy(tmp_path: Path, edit) -> Path:
+    data = yaml.safe_load((TRIMULE_DIR / "trimule.yaml").read_text())
+    edit(data)
+    (tmp_path / "trimule.urdf").write_text((TRIMULE_DIR / "trimule.urdf").read_text())
+    (tmp_path / "trimule.yaml").write_text(yaml.safe_dump(data))
+    return tmp_path / "trimule.yaml"
+
+
+@pytest.mark.parametrize("edit, fragment", [
+    (lambda d: d["actuated_joints"].__setitem__(0, {"joint": "L1_P", "label": ""}), "actuated_joints[0].label"),
+    (lambda d: d["actuated_joints"].__setitem__(1, {"joint": "L2_P", "name": "x"}), "actuated_joints[1]: a mapping needs"),
+    (lambda d: d["limbs"][3]["virtual_joints"][0].__setitem__("label", "two\nlines"), "virtual joint 'Mc' label"),
+])
+def test_a_bad_label_is_one_line_naming_it(tmp_path: Path, edit, fragment: str) -> None:
+    with pytest.raises(DescriptionError) as err:
+        load_description(_edited_copy(tmp_path, edit))
+    assert fragment in str(err.value) and "\n" not in str(err.value)
+
+
+def _titles(fig) -> list[str]:
+    return [ax.get_title() for ax in fig.axes if ax.get_visible()]
+
+
+def test_panels_carry_the_labels_and_the_caption(shared_frame_run) -> None:
+    fig = plot_fig3(shared_frame_run)
+    titles = _titles(fig)
+    assert titles[0] == "(a) F_a1 limb 1 actuator (L1_P)" and titles[3] == "(d) F_c1 constraint couple about c (Mc)"
+    assert fig.get_supxlabel() == SIGN_CAPTION and "positive" in SIGN_CAPTION
+    assert "Fig. 3" in fig.get_suptitle()
+
+
+def test_fig_3_is_the_trimule_s_only() -> None:
+    run = run_validation("tricept", samples=11, show_progress=False)
+    assert "Fig. 3" not in plot_fig3(run).get_suptitle()
+    assert all("Fig. 3" not in t for t in _titles(plot_fig3(run)))
+
+
+def test_round_off_panels_say_so_on_a_fixed_scale(shared_frame_run, paper_run) -> None:
+    fig = plot_residuals(shared_frame_run)
+    channels = shared_frame_run.comparison.channels
+    for ax, stats in zip(fig.axes, channels):
+        notes = [t.get_text() for t in ax.texts]
+        if stats.compared and stats.max_rel < ROUND_OFF_REL:
+            assert "round-off only" in ax.get_title()
+            assert notes == [f"round-off: max |res|/peak = {stats.max_rel:.0e}"]
+            # fixed: from the double-precision floor to above the threshold, whatever the noise
+            assert ax.get_ylim()[0] == pytest.approx(1e-17 * stats.scale)
+            assert ax.get_ylim()[1] >= 3 * shared_frame_run.comparison.threshold_rel * stats.scale
+        else:
+            assert notes == [] and "round-off" not in ax.get_title()
+    assert sum("round-off only" in t for t in _titles(fig)) == 4  # F_a1-3 and Fn; Mc, Fs2 indeterminate
+    # a real residual (the paper level) is scaled to itself, with no round-off note
+    for ax in plot_residuals(paper_run).axes:
+        assert not ax.texts and "max " in ax.get_title()
+
+
+@pytest.mark.parametrize("plot", [plot_fig3, plot_residuals])
+def test_titles_never_overlap(shared_frame_run, plot) -> None:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    fig = plot(shared_frame_run)
+    canvas = FigureCanvasAgg(fig)  # as savefig renders a PNG
+    canvas.draw()  # lays the figure out
+    renderer = canvas.get_renderer()
+    axes = [ax for ax in fig.axes if ax.get_visible()]
+    figure_texts = [fig._suptitle.get_window_extent(renderer), fig._supxlabel.get_window_extent(renderer)]
+    boxes = [ax.title.get_window_extent(renderer) for ax in axes] + figure_texts
+    for a, b in itertools.combinations(boxes, 2):
+        assert not a.overlaps(b)
+    # no title runs into another panel (its plotting area, tick labels, axis labels), and the
+    # suptitle and the caption run into none
+    for i, title in enumerate(boxes):
+        for j, ax in enumerate(axes):
+            if i != j:
+                assert not title.overlaps(ax.get_tightbbox(renderer, bbox_extra_artists=[])), (i, j)
+    # and every title stays inside the figure
+    width, height = canvas.get_width_height()
+    assert all(0 <= b.x0 and b.x1 <= width and 0 <= b.y0 and b.y1 <= height for b in boxes)
