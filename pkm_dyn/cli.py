@@ -77,11 +77,34 @@ def _describe(args: argparse.Namespace) -> int:
     from .description import load_description
     from .description.summary import describe_text
 
+    if args.plot is not None:
+        _plot_skeleton(args.spec, args.plot)
     description = load_description(args.spec)
     from .pinocchio_model import closure_jacobian_rank
 
     print(describe_text(description, closure_jacobian_rank(description)))
     return 0
+
+
+def _plot_skeleton(spec: str, target: str) -> None:
+    """``describe --plot FILE``: the skeleton at home, drawn before the home check so that an open
+    loop is seen (its gap drawn) even when the description then fails to load."""
+    from pathlib import Path
+
+    from .description import load_description
+    from .errors import OptionError
+    from .harness.figures import FIGURE_FORMATS
+    from .harness.skeleton_plot import plot_skeleton
+
+    path = Path(target)
+    fmt = path.suffix.lower().lstrip(".")
+    if fmt not in FIGURE_FORMATS:
+        raise OptionError("--plot", f"{target}: the file name must end in .{', .'.join(FIGURE_FORMATS)}")
+    if not path.parent.is_dir():
+        raise OptionError("--plot", f"{target}: the folder {path.parent} does not exist")
+    description = load_description(spec, check_home=False)
+    plot_skeleton(description).savefig(path, format=fmt, dpi=110)
+    print(f"wrote the skeleton at home to {path}")
 
 
 def _assemble(args: argparse.Namespace) -> int:
@@ -195,6 +218,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(run=_copy)
     p = sub.add_parser("describe", help="load a description and print its limbs, joints, closures, bodies, mobility")
     p.add_argument("spec", help=SPEC_HELP)
+    p.add_argument("--plot", default=None, metavar="FILE",
+                   help="also draw its 3D skeleton at home (limbs, platform, closure gaps) into FILE (.png, .svg or .pdf)")
     p.set_defaults(run=_describe)
     p = sub.add_parser("assemble", help="close the loops from the sidecar's home after editing the geometry")
     p.add_argument("spec", help=SPEC_HELP)
