@@ -230,8 +230,8 @@ def test_pinocchio_home_diagnosis_finds_dependent_task_coordinates(trimule_copy:
 def test_pinocchio_home_diagnosis_finds_dependent_virtual_joints(trimule_copy: Path) -> None:
     # Fn made a copy of Fs2 (a prismatic along s2): limb 4's six joints span five motions
     spec = trimule_copy / "trimule.yaml"
-    edit(spec, "{name: Fn, type: prismatic, link: sleeve, axis: [1.0, 0.0, 0.0]}",
-         "{name: Fn, type: prismatic, link: rotary_frame, axis: [0.0, 0.0, 1.0]}")
+    edit(spec, "{name: Fn, type: prismatic, link: sleeve, axis: [1.0, 0.0, 0.0],",
+         "{name: Fn, type: prismatic, link: rotary_frame, axis: [0.0, 0.0, 1.0],")
     clm = pinocchio_model.build_closed_loop_model(load_description(spec))
     with pytest.raises(DescriptionError, match=r"trimule.yaml: the joints of limb 'limb4' are dependent at the home"):
         check_home(clm)

@@ -210,8 +210,8 @@ def test_virtual_joint_parallel_to_a_real_joint_is_a_description_error(trimule_c
     """Fn along the sleeve's z is along P4: J_4 is singular at every configuration, a mistake of
     the description, not a singular pose of the trajectory."""
     spec = trimule_copy / "trimule.yaml"
-    edit(spec, "{name: Fn, type: prismatic, link: sleeve, axis: [1.0, 0.0, 0.0]}",
-         "{name: Fn, type: prismatic, link: sleeve, axis: [0.0, 0.0, 1.0]}")
+    edit(spec, "{name: Fn, type: prismatic, link: sleeve, axis: [1.0, 0.0, 0.0],",
+         "{name: Fn, type: prismatic, link: sleeve, axis: [0.0, 0.0, 1.0],")
     description = load_description(spec)
     samples = description_samples(description, samples=5)
     with pytest.raises(DescriptionError) as caught:
