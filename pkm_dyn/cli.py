@@ -274,6 +274,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out/loads", help="report folder (default: out/loads)")
     p.add_argument("--duration", type=float, default=None, help="trajectory duration [s] (default: the sidecar's)")
     p.add_argument("--samples", type=int, default=None, help="number of samples (default: the sidecar's)")
+    p.add_argument("--format", default="png", help="figure formats, comma-separated: png, svg, pdf (default: png)")
+    p.add_argument("--dpi", type=float, default=None, help="figure resolution [dots per inch], 20 to 1200 (default: 110)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=_loads)
     p = sub.add_parser("suite", help="run every case of a suite file and summarise them in one table (exit 1 if any fails)")

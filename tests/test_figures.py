@@ -8,12 +8,14 @@ from pathlib import Path
 import pytest
 import yaml
 
+from pkm_dyn.cli import main
 from pkm_dyn.description import load_description
 from pkm_dyn.errors import DescriptionError
 from pkm_dyn.harness.harness import run_validation
 from pkm_dyn.harness.plots import ROUND_OFF_REL, SIGN_CAPTION, plot_fig3, plot_residuals
 
 TRIMULE_DIR = Path(__file__).resolve().parents[1] / "urdf" / "trimule"
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
 @pytest.fixture(scope="module")
@@ -111,3 +113,26 @@ def test_titles_never_overlap(shared_frame_run, plot) -> None:
     # and every title stays inside the figure
     width, height = canvas.get_width_height()
     assert all(0 <= b.x0 and b.x1 <= width and 0 <= b.y0 and b.y1 <= height for b in boxes)
+
+
+def test_cli_formats_and_dpi(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    assert main(["validate", "--samples", "21", "--format", "svg,pdf", "--dpi", "50", "--out", str(out), "--quiet"]) == 0
+    for stem in ("forces", "residuals"):
+        assert (out / f"{stem}.png").read_bytes().startswith(PNG_MAGIC)  # report.md links it
+        assert (out / f"{stem}.svg").read_text().lstrip().startswith("<?xml")
+        assert (out / f"{stem}.pdf").read_bytes().startswith(b"%PDF")
+    import matplotlib.image
+
+    # 50 dpi: the forces figure (12.6 x 6.4 in) is about 630 pixels wide (tight layout, no cropping)
+    width = matplotlib.image.imread(out / "forces.png").shape[1]
+    assert abs(width - 50 * 4.2 * 3) <= 2
+
+
+def test_loads_formats_and_dpi(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "loads"
+    assert main(["loads", "trimule_loaded", "--samples", "21", "--format", "pdf", "--dpi", "40", "--out", str(out), "--quiet"]) == 0
+    for stem in ("actuators", "force_speed", "bearings"):
+        assert (out / f"{stem}.png").read_bytes().startswith(PNG_MAGIC) and (out / f"{stem}.pdf").read_bytes().startswith(b"%PDF")
+    assert main(["loads", "trimule_loaded", "--format", "gif", "--out", str(tmp_path / "x"), "--quiet"]) == 2
+    assert "--format: unknown format 'gif'" in capsys.readouterr().err

@@ -133,17 +133,3 @@ def test_cli_refuses_bad_study_options_in_one_line(args, fragment, tmp_path: Pat
     err = capsys.readouterr().err
     assert fragment in err and err.count("\n") == 1 and "Traceback" not in err
     assert not (tmp_path / "out").exists()
-
-
-def test_cli_formats_and_dpi(tmp_path: Path) -> None:
-    out = tmp_path / "out"
-    assert main(["validate", "--samples", "21", "--format", "svg,pdf", "--dpi", "50", "--out", str(out), "--quiet"]) == 0
-    for stem in ("forces", "residuals"):
-        assert (out / f"{stem}.png").read_bytes().startswith(PNG_MAGIC)  # report.md links it
-        assert (out / f"{stem}.svg").read_text().lstrip().startswith("<?xml")
-        assert (out / f"{stem}.pdf").read_bytes().startswith(b"%PDF")
-    import matplotlib.image
-
-    # 50 dpi: the forces figure (12.6 x 6.4 in) is about 630 pixels wide (tight layout, no cropping)
-    width = matplotlib.image.imread(out / "forces.png").shape[1]
-    assert abs(width - 50 * 4.2 * 3) <= 2

@@ -32,6 +32,7 @@ from matplotlib.figure import Figure
 from .harness import ValidationRun, run_validation
 from pkm_dyn.results import write_csv
 
+from .figures import DEFAULT_DPI, parse_formats, save_figure
 from .report import ensure_folder
 
 RPM_PER_RAD_S = 60.0 / (2.0 * np.pi)
@@ -337,13 +338,16 @@ def plot_bearings(report: LoadsReport) -> Figure:
     return fig
 
 
-def write_loads_report(report: LoadsReport, out_dir: Path) -> dict[str, Path]:
+def write_loads_report(report: LoadsReport, out_dir: Path, *, formats: str | tuple[str, ...] = ("png",),
+                       dpi: float = DEFAULT_DPI) -> dict[str, Path]:
+    """Write the loads report into ``out_dir``; the figures as PNG (``loads.md`` shows them) and
+    in any other of ``formats`` (png, svg, pdf) at ``dpi``."""
+    formats = ("png",) + tuple(f for f in parse_formats(formats) if f != "png")
     out_dir = ensure_folder(out_dir)
     paths = {"loads.json": out_dir / "loads.json", "loads.md": out_dir / "loads.md"}
     paths["loads.json"].write_text(json.dumps(report.as_json(), indent=2) + "\n")
-    for name, plot in (("actuators.png", plot_actuators), ("force_speed.png", plot_force_speed), ("bearings.png", plot_bearings)):
-        paths[name] = out_dir / name
-        plot(report).savefig(paths[name], dpi=110)
+    for stem, plot in (("actuators", plot_actuators), ("force_speed", plot_force_speed), ("bearings", plot_bearings)):
+        paths.update(save_figure(plot(report), out_dir, stem, formats, dpi))
     paths["loads.csv"] = write_csv(out_dir / "loads.csv", report.series)
     paths["loads.md"].write_text(loads_markdown(report))
     return paths
@@ -352,11 +356,15 @@ def write_loads_report(report: LoadsReport, out_dir: Path) -> dict[str, Path]:
 def run_cli_loads(args: argparse.Namespace) -> int:
     """``pkm-dyn loads``: the cross-check and the design-loads report; exit 0 when the
     cross-check passes, 1 when it fails (the report is written either way)."""
+    from .harness import check_dpi
+
+    formats = parse_formats(getattr(args, "format", "png"))
+    dpi = check_dpi(getattr(args, "dpi", None))
     ensure_folder(Path(args.out))
     run = run_validation(args.spec, level="exact", duration_s=args.duration, samples=args.samples,
                          show_progress=not args.quiet)
     report = compute_loads(run)
-    paths = write_loads_report(report, Path(args.out))
+    paths = write_loads_report(report, Path(args.out), formats=formats, dpi=dpi)
     cc = report.cross_check()
     print(f"{run.description.name}: {run.samples.count} samples over {run.samples.time_s[-1]:.3g} s")
     for a in report.actuators:
