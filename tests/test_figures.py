@@ -44,9 +44,9 @@ def _edited_copy(tmp_path: Path, edit) -> Path:
 
 
 @pytest.mark.parametrize("edit, fragment", [
-    (lambda d: d["actuated_joints"].__setitem__(0, {"joint": "L1_P", "label": ""}), "actuated_joints[0].label"),
-    (lambda d: d["actuated_joints"].__setitem__(1, {"joint": "L2_P", "name": "x"}), "actuated_joints[1]: a mapping needs"),
-    (lambda d: d["limbs"][3]["virtual_joints"][0].__setitem__("label", "two\nlines"), "virtual joint 'Mc' label"),
+    (lambda d: d["actuated_joints"].__setitem__(0, {"joint": "L1_P", "label": ""}), "actuated_joints[0].label (line 3)"),
+    (lambda d: d["actuated_joints"].__setitem__(1, {"joint": "L2_P", "name": "x"}), "actuated_joints[1] (line 5): unknown key 'name'"),
+    (lambda d: d["limbs"][3]["virtual_joints"][0].__setitem__("label", "two\nlines"), "limbs[3].virtual_joints[0].label (line 52)"),
 ])
 def test_a_bad_label_is_one_line_naming_it(tmp_path: Path, edit, fragment: str) -> None:
     with pytest.raises(DescriptionError) as err:

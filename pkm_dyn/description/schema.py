@@ -231,7 +231,8 @@ def select_error(errors: Iterable[ValidationError], positions: Mapping[tuple, tu
     missing), then the earliest in the file, then ``jsonschema``'s ``best_match`` relevance (the
     shallower key, a keyword other than anyOf / oneOf). Inside a ``oneOf`` / ``anyOf`` of variants
     told apart by their ``type`` (a ``const``), the errors of the branch the instance's ``type``
-    names are reported, not those of whichever branch failed least."""
+    names are reported, not those of whichever branch failed least; where a text or a mapping may
+    stand, a mapping gets the mapping branch's errors."""
     root = sidecar_schema() if root is None else root
 
     def key(error: ValidationError) -> tuple:
@@ -248,6 +249,11 @@ def select_error(errors: Iterable[ValidationError], positions: Mapping[tuple, tu
             const = _resolve(branch, root).get("properties", {}).get("type", {}).get("const")
             if const is not None and const == best.instance.get("type"):
                 chosen = [e for e in best.context if e.relative_schema_path and e.relative_schema_path[0] == index]
+        if not chosen:
+            # a mapping where a name or a mapping may stand (an actuated joint): the mapping branch
+            objects = [i for i, branch in enumerate(best.validator_value) if _resolve(branch, root).get("type") == "object"]
+            if len(objects) == 1:
+                chosen = [e for e in best.context if e.relative_schema_path and e.relative_schema_path[0] == objects[0]]
         if not chosen:
             break
         best = max(chosen, key=key)
