@@ -13,8 +13,9 @@ class ProgressBar:
     """Callable ``(done, total)``; draws ``label [####......] done/total`` once the stage has run
     for SHOW_AFTER_S seconds: in place on a terminal, in 25 % steps otherwise."""
 
-    def __init__(self, label: str, stream: TextIO | None = None, enabled: bool = True) -> None:
+    def __init__(self, label: str, stream: TextIO | None = None, enabled: bool = True, unit: str = "samples") -> None:
         self.label = label
+        self.unit = unit
         self.stream = stream if stream is not None else sys.stderr
         self.enabled = enabled
         self.start = time.perf_counter()
@@ -41,5 +42,5 @@ class ProgressBar:
             if quarter == self.last_quarter:
                 return
             self.last_quarter = quarter
-            self.stream.write(f"{self.label}: {done}/{total} samples, {elapsed:.1f} s\n")
+            self.stream.write(f"{self.label}: {done}/{total} {self.unit}, {elapsed:.1f} s\n")
         self.stream.flush()

@@ -154,7 +154,7 @@ def run_study(base=None, *, base_duration_s: float = 2.0, durations_s=DEFAULT_DU
 
     base = base if base is not None else trimule.FullParameters()
     durations_s, mass_ratios, samples = check_study(durations_s, mass_ratios, samples)
-    bar = ProgressBar("sensitivity study", enabled=show_progress)
+    bar = ProgressBar("sensitivity study", enabled=show_progress, unit="runs")
     total = len(durations_s) + len(mass_ratios)
     done = 0
     by_duration = []
