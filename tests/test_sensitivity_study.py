@@ -27,7 +27,7 @@ def _paper_run(parameters, duration_s: float, samples: int = 41):
 def test_the_default_parameters_are_the_shipped_files() -> None:
     folder = Path(trimule.__file__).resolve().parents[2] / "urdf" / "trimule"
     assert trimule.build_urdf("full", trimule.FullParameters()) == (folder / "trimule_full.urdf").read_text()
-    assert trimule.build_sidecar("full", trimule.FullParameters()) == (folder / "trimule_full.yaml").read_text()
+    assert trimule.build_sidecar("full", parameters=trimule.FullParameters()) == (folder / "trimule_full.yaml").read_text()
     # the README's numbers: 6.9 kg of S-joint bodies, 2.4 kg of sockets, against an 80 kg platform
     p = trimule.FullParameters()
     assert 3 * p.s_joint_mass_kg == pytest.approx(6.9) and p.socket_mass_kg == pytest.approx(2.4)

@@ -5,7 +5,10 @@ urdf: trimule.urdf
 base_link: base
 platform: {link: platform, reference_frame: A}
 gravity_m_s2: [0.0, 0.0, 9.81]  # docs/method.md: z points down, the robot hangs from its base
-actuated_joints: [L1_P, L2_P, L3_P]
+actuated_joints:  # the lead-screw limbs; label: the name figures and tables show
+  - {joint: L1_P, label: limb 1 actuator}
+  - {joint: L2_P, label: limb 2 actuator}
+  - {joint: L3_P, label: limb 3 actuator}
 closures:
   - {name: S1, type: point, frame1: L1_S_rod, frame2: platform_S1}
   - {name: S2, type: point, frame1: L2_S_rod, frame2: platform_S2}
@@ -16,9 +19,10 @@ limbs:
   - {name: limb3, closure: S3}
   - name: limb4
     virtual_joints:  # docs/method.md: R about c = (x * s2)/|x * s2| through O, P along s2, P along n = s2 * s
-      - {name: Mc, type: revolute, link: rotary_frame, axis: [0.0, -1.0, 0.0], point_m: [0.0, 0.0, 0.0]}
-      - {name: Fs2, type: prismatic, link: rotary_frame, axis: [0.0, 0.0, 1.0]}
-      - {name: Fn, type: prismatic, link: sleeve, axis: [1.0, 0.0, 0.0]}
+      - {name: Mc, type: revolute, link: rotary_frame, axis: [0.0, -1.0, 0.0], point_m: [0.0, 0.0, 0.0],
+         label: constraint couple about c}
+      - {name: Fs2, type: prismatic, link: rotary_frame, axis: [0.0, 0.0, 1.0], label: constraint force along s2}
+      - {name: Fn, type: prismatic, link: sleeve, axis: [1.0, 0.0, 0.0], label: constraint force along n}
 task_coordinates:  # the position of A in K [m]
   - {name: x_A, frame: A, axis: [1.0, 0.0, 0.0]}
   - {name: y_A, frame: A, axis: [0.0, 1.0, 0.0]}
