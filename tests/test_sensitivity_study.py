@@ -125,6 +125,7 @@ def test_cli_parameters_generate_the_validated_variant(tmp_path: Path) -> None:
     (["--level", "paper", "--study", "--study-durations", "2,-1"], "--study-durations"),
     (["--level", "paper", "--study", "--study-samples", "1"], "--study-samples"),
     (["tricept", "--level", "paper", "--screw-lead", "0.01"], "--screw-lead: generates TriMule full variants"),
+    (["--level", "paper", "--study", "--trajectory", "moves.csv"], "--study: sweeps the duration of the description's own"),
     (["--format", "png,bmp"], "--format: unknown format 'bmp'"),
     (["--dpi", "5"], "--dpi: must be between 20 and 1200"),
 ])
