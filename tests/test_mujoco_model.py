@@ -20,23 +20,15 @@ from pkm_dyn.trajectory import description_samples, description_trajectory  # no
 from .conftest import REPO  # noqa: E402
 
 ALL_SPECS = sorted(str(p.relative_to(REPO)) for p in (REPO / "urdf").glob("*/*.yaml"))
-#: MuJoCo's kinematics implements position task coordinates only: the descriptions with angle
-#: task coordinates (the spherical 3-RRR, the Stewart pose variant) are refused in one line
-#: (test_descriptions_with_angle_task_coordinates_are_refused), the others checked here
-SPECS = [s for s in ALL_SPECS if all(t.kind == "position" for t in load_description(REPO / s).task_coordinates)]
-ANGLE_SPECS = [s for s in ALL_SPECS if s not in SPECS]
+#: every shipped description, the ones with angle task coordinates (the spherical 3-RRR, the
+#: Stewart pose variant) included: MuJoCo's side implements the three kinds (pkm_dyn/mujoco_model/task.py)
+SPECS = ALL_SPECS
 
 
-@pytest.mark.parametrize("spec", ANGLE_SPECS)
-def test_descriptions_with_angle_task_coordinates_are_refused(spec: str) -> None:
-    from pkm_dyn.errors import DescriptionError
-
-    with pytest.raises(DescriptionError, match="reads position task coordinates .* only, this one is of type"):
-        build_mujoco_model(load_description(REPO / spec))
-
-
-def test_the_shipped_angle_descriptions_are_the_ones_set_apart() -> None:
-    assert ANGLE_SPECS == ["urdf/spherical_3rrr/spherical_3rrr.yaml", "urdf/stewart/stewart_pose.yaml"]
+def test_the_angle_descriptions_are_among_the_specs() -> None:
+    kinds = {s: {t.kind for t in load_description(REPO / s).task_coordinates} for s in SPECS}
+    assert kinds["urdf/spherical_3rrr/spherical_3rrr.yaml"] == {"euler"}
+    assert "rotation" in kinds["urdf/stewart/stewart_pose.yaml"]
 
 
 @pytest.fixture(scope="module", params=SPECS)
@@ -239,23 +231,3 @@ def test_mujoco_reads_the_compiled_xacro_text(trimule_copy: Path) -> None:
     sidecar.write_text((trimule_copy / "trimule.yaml").read_text().replace("urdf: trimule.urdf", "urdf: trimule.urdf.xacro"))
     mm = build_mujoco_model(load_description(sidecar))
     assert mm.model.nv == 12 and inertia_mismatches(mm) == []
-
-
-def test_a_task_coordinate_it_does_not_implement_is_refused() -> None:
-    """A task coordinate with more than a frame and an axis (e.g. an orientation one) is one
-    line, not silently read as a position coordinate."""
-    from dataclasses import dataclass
-
-    from pkm_dyn.description.model import TaskCoordinate
-    from pkm_dyn.errors import DescriptionError
-
-    @dataclass(frozen=True)
-    class Orientation(TaskCoordinate):
-        kind: str = "rotation"
-
-    description = load_description(REPO / "urdf/trimule/trimule.yaml")
-    first = description.task_coordinates[0]
-    changed = type(description)(**{**description.__dict__, "task_coordinates": (
-        Orientation(name=first.name, frame=first.frame, axis_K=first.axis_K), *description.task_coordinates[1:])})
-    with pytest.raises(DescriptionError, match="position task coordinates"):
-        build_mujoco_model(changed)

@@ -20,10 +20,9 @@ from pkm_dyn.harness.plots import plot_fig3  # noqa: E402
 
 from .conftest import REPO, TRIMULE_SPEC  # noqa: E402
 
-#: MuJoCo reads position task coordinates only (tests/test_mujoco_model.py checks that the
-#: descriptions with angle task coordinates are refused in one line): those are left out here
-SPECS = [s for s in sorted(str(p.relative_to(REPO)) for p in (REPO / "urdf").glob("*/*.yaml"))
-         if all(t.kind == "position" for t in load_description(REPO / s).task_coordinates)]
+#: every shipped description, those with angle task coordinates (spherical 3-RRR: euler; Stewart
+#: pose: rotation) included
+SPECS = sorted(str(p.relative_to(REPO)) for p in (REPO / "urdf").glob("*/*.yaml"))
 PAIRS = ("screw - pinocchio", "mujoco - pinocchio", "screw - mujoco")
 
 

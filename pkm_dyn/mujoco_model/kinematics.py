@@ -9,11 +9,15 @@ MuJoCo's site Jacobians (``mj_jacSite``, world = K axes) and their time derivati
   vector of ``R_2^T R_1`` in K axes, ``R_2 log(R_2^T R_1)`` [rad]; Jacobian ``J = [Jp_1 - Jp_2;
   Jr_1 - Jr_2]`` (exact for the velocity and acceleration rows; for the weld's rotation rows the
   derivative of the rotation vector at a closed pose, which is what Newton needs there);
-* task rows ``axis_K . p_frame - x`` [m], Jacobian ``axis_K . Jp_frame``.
+* task rows ``t(q) - x`` [m, rad] (periodic angles wrapped into (-pi, pi]), of the three kinds
+  of :mod:`.task`: ``axis_K . p_frame`` with Jacobian ``axis_K . Jp_frame``, or an angle of the
+  site's orientation ``site_xmat`` with Jacobian ``grad(omega) . Jr_frame`` and drift from
+  ``omega = Jr v`` and ``omegadot = Jrdot v``.
 
 Positions by Newton with least-squares steps ``dq = -K^+ (c; t - x)`` (``K = [J; J_t]``), a
 trust region and continuation (the step from the previous sample split in 2, 4, ... when
-Newton does not converge quickly), as the other two engines do on their own. Velocities
+Newton does not converge quickly; the task step wrapped for periodic angles), as the other two
+engines do on their own. Velocities
 ``K v = (0; xdot)``; accelerations ``K a = (-Jdot v; xddot - Jdot_t v)``.
 
 This module shares nothing with the screw or Pinocchio kinematics: MuJoCo computes every
@@ -29,6 +33,7 @@ import numpy as np
 from ..description.transforms import rotation_log
 from ..errors import SingularityError, WorkspaceError
 from .model import MujocoModel
+from .task import MujocoTaskRows
 
 #: Newton stopping tolerance on max |closure and task residual| [m, rad]: that of the Pinocchio
 #: side (ten times below the 1e-12 closure floor, above round-off of ~1 m coordinates).
@@ -96,6 +101,7 @@ class MujocoKinematicsWorkspace:
         self.K = np.zeros((self.m + self.f, self.nv))
         self._jp = np.zeros((3, self.nv))
         self._jr = np.zeros((3, self.nv))
+        self.task = MujocoTaskRows(mm.description.task_coordinates)
 
     # ---- MuJoCo evaluations ----------------------------------------------------------------
     def set_state(self, qpos: np.ndarray, qvel: np.ndarray | None = None) -> None:
@@ -134,10 +140,13 @@ class MujocoKinematicsWorkspace:
                 rows.append(R2 @ rotation_log(R2.T @ R1))
         return np.concatenate(rows) if rows else np.zeros(0)
 
+    def task_rotations(self) -> np.ndarray:
+        """Orientations (f, 3, 3) of the task sites (K <- frame, ``site_xmat``)."""
+        return self.data.site_xmat[list(self.mm.task_sites)].reshape(-1, 3, 3)
+
     def task_values(self) -> np.ndarray:
-        """Task coordinates ``axis_K . p_frame`` [m] at the current kinematics."""
-        points = self.data.site_xpos[list(self.mm.task_sites)]
-        return np.einsum("ij,ij->i", self.mm.task_axes_K, points)
+        """Task coordinates (f,) [m, rad] at the current kinematics (:mod:`.task`)."""
+        return self.task.values(self.data.site_xpos[list(self.mm.task_sites)], self.task_rotations())
 
     def fill_K(self) -> np.ndarray:
         K = self.K
@@ -148,8 +157,9 @@ class MujocoKinematicsWorkspace:
             K[start:start + 3] = jp1 - jp2
             if c.type == "weld":
                 K[start + 3:start + 6] = jr1 - jr2
+        rotations = self.task_rotations()
         for row, site in enumerate(self.mm.task_sites):
-            K[self.m + row] = self.mm.task_axes_K[row] @ self.site_jacobian(site)[0]
+            K[self.m + row] = self.task.jacobian_row(row, rotations[row], *self.site_jacobian(site))
         return K
 
     def drift(self) -> np.ndarray:
@@ -163,8 +173,11 @@ class MujocoKinematicsWorkspace:
             out[start:start + 3] = (jp1 - jp2) @ v
             if c.type == "weld":
                 out[start + 3:start + 6] = (jr1 - jr2) @ v
+        rotations = self.task_rotations()
         for row, site in enumerate(self.mm.task_sites):
-            out[self.m + row] = self.mm.task_axes_K[row] @ (self.site_jacobian_dot(site)[0] @ v)
+            jpd, jrd = self.site_jacobian_dot(site)
+            omega = self.site_jacobian(site)[1] @ v
+            out[self.m + row] = self.task.acceleration(row, rotations[row], jpd @ v, omega, jrd @ v)
         return out
 
     def velocity_residual(self, xd: np.ndarray) -> float:
@@ -180,7 +193,9 @@ class MujocoKinematicsWorkspace:
         for c in self.mm.closures:
             diff = velocity(c.site_platform) - velocity(c.site_limb)
             rows.append(diff if c.type == "weld" else diff[:3])
-        task = np.array([axis @ velocity(site)[:3] for axis, site in zip(self.mm.task_axes_K, self.mm.task_sites)])
+        rotations = self.task_rotations()
+        task = np.array([self.task.rate(row, rotations[row], *np.split(velocity(site), 2))
+                         for row, site in enumerate(self.mm.task_sites)])
         rows.append(task - xd)
         return _max_abs(np.concatenate(rows))
 
@@ -199,7 +214,7 @@ class MujocoKinematicsWorkspace:
             self.set_state(q)
             phi = self.closure_residual()
             if x is not None:
-                phi = np.concatenate([phi, self.task_values() - x])
+                phi = np.concatenate([phi, self.task.wrap(self.task_values() - x)])
             residual = _max_abs(phi)
             self.fill_K()
             if residual < NEWTON_TOLERANCE or not residual < NEWTON_DIVERGENCE or iteration == NEWTON_MAX_ITERATIONS:
@@ -223,6 +238,7 @@ class MujocoKinematicsWorkspace:
         if residual < NEWTON_TOLERANCE and iterations <= QUICK_ITERATIONS:
             return q, iterations
         total = iterations
+        dx = self.task.wrap(x - x_from)  # the short way round for a periodic angle
         for level in range(1, MAX_BISECTIONS + 1):
             q_k, _, residual = self.newton(q_from, x_from)
             ok = residual < NEWTON_TOLERANCE
@@ -230,8 +246,8 @@ class MujocoKinematicsWorkspace:
             for j in range(1, steps + 1):
                 if not ok:
                     break
-                guess = q_k + self._lsq(np.concatenate([np.zeros(self.m), (x - x_from) / steps]))
-                q_k, iterations, residual = self.newton(guess, x_from + (x - x_from) * (j / steps))
+                guess = q_k + self._lsq(np.concatenate([np.zeros(self.m), dx / steps]))
+                q_k, iterations, residual = self.newton(guess, x_from + dx * (j / steps))
                 total += iterations
                 ok = residual < NEWTON_TOLERANCE and iterations <= QUICK_ITERATIONS
             if ok:
@@ -245,7 +261,8 @@ class MujocoKinematicsWorkspace:
         floors (a failure raises :class:`~pkm_dyn.errors.WorkspaceError`)."""
         q, iterations = self.solve_positions(q_guess, x, sample, time_s, q_from=q_from, x_from=x_from)
         m = self.m
-        position_residual = max(_max_abs(self.closure_residual()), _max_abs(self.task_values() - x))
+        position_residual = max(_max_abs(self.closure_residual()), _max_abs(self.task.wrap(self.task_values() - x)))
+        self.task.check_pose(self.task_rotations(), sample, time_s)
         U, s, Vt = np.linalg.svd(self.K, full_matrices=False)
         cond = float(s[0] / s[-1]) if s[-1] > 0.0 else float("inf")
         if not cond <= CONDITION_NUMBER_BOUND:

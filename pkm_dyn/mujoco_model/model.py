@@ -21,9 +21,9 @@ Then, through ``MjSpec`` (MuJoCo's model-editing API):
   bases). Those bodies get :data:`MASS_FLOOR_KG` at their frame origin with the isotropic
   :data:`INERTIA_FLOOR_KG_M2`. Fixed (jointless) massless links keep zero mass (MuJoCo accepts
   them). The floor's effect on F_a and F_c is linear in it; measured on the shipped
-  descriptions it is largest on the 3-RPS (its floored S-joint links turn fastest): 1.7e-11 of
-  the F_a peak and 5.7e-11 of an F_c peak, two decades inside the exact level's 1e-8 (the
-  TriMule: 2e-14). tests/test_mujoco_model.py solves every description with the floor and with
+  descriptions it is largest on the spherical 3-RRR (light links, forces of ~0.04-4 N, eight
+  floored bodies): 1.1e-11 of the F_a peak and 5.1e-11 of an F_c peak, two decades inside the
+  exact level's 1e-8 (the 3-RPS: 1.7e-12; the TriMule: below 1e-12). tests/test_mujoco_model.py solves every description with the floor and with
   half of it;
 * a site at the origin of every frame the sidecar names (closure frames, task frames, the
   reference frame A, virtual-joint links, the platform), ``pkm_<link>``: the sites carry the
@@ -73,15 +73,15 @@ import numpy as np
 from ..description import Description
 from ..errors import DescriptionError
 
-#: Mass given to a massless moving link [kg] (MuJoCo needs > 1e-15). 1e-10 kg against links of
-#: 1-100 kg: its inertial force, ~1e-10 kg x (9.81 + ~10 m/s^2) x ~1 m ~ 2e-9 N, is ~1e-11 of a
-#: peak actuator force of ~1e2 N, three decades below the exact level's 1e-8 (measured: at most
-#: 5.7e-11 of a channel's peak, on the 3-RPS). Large enough that MuJoCo's mass matrix stays
-#: positive definite.
-MASS_FLOOR_KG = 1e-10
+#: Mass given to a massless moving link [kg] (MuJoCo needs > 1e-15, its inertia floor 1e-14 kg
+#: m^2 too). 1e-12 kg: its inertial force, ~1e-12 kg x (9.81 + ~10 m/s^2) ~ 2e-11 N, is ~5e-11
+#: of the smallest shipped constraint-force peak (0.04 N, the spherical 3-RRR; 1e-10 kg put that
+#: channel at 3e-8, past the exact level's 1e-8), measured at most 5.1e-11 of a channel's peak.
+#: Large enough that MuJoCo's mass matrix stays positive definite.
+MASS_FLOOR_KG = 1e-12
 #: Radius of gyration of the floor [m]: its principal moments are ``mass x (0.1 m)^2``.
 FLOOR_RADIUS_M = 0.1
-#: Principal moments given to a massless moving link [kg m^2] (1e-12 for the shipped floor).
+#: Principal moments given to a massless moving link [kg m^2] (1e-14 for the shipped floor).
 INERTIA_FLOOR_KG_M2 = MASS_FLOOR_KG * FLOOR_RADIUS_M**2
 
 #: The compiler block injected into the in-memory copy of the URDF.
@@ -230,13 +230,6 @@ def build_mujoco_model(description: Description, *, use_armature: bool = True,
     centres of mass or inertias it read differ from the description's
     (:func:`inertia_mismatches`).
     """
-    # MuJoCo's kinematics (:mod:`.kinematics`) implements position task coordinates, axis_K . p;
-    # an angle (TaskCoordinate.kind rotation or euler) is refused rather than read as one
-    for task in description.task_coordinates:
-        if task.kind != "position":
-            raise DescriptionError(description.sidecar_path,
-                                   f"task coordinate {task.name!r}: the MuJoCo engine reads position task coordinates "
-                                   f"(axis . frame origin) only, this one is of type {task.kind!r}")
     text = urdf_for_mujoco(description)
     try:
         spec = mujoco.MjSpec.from_string(text)
