@@ -100,17 +100,17 @@ def _trimule_samples(count: int = 9):
 
 def test_mass_floor_effect_is_below_the_threshold() -> None:
     """F_a with the floor and with half of it: the difference is the half floor's effect. It is
-    linear in the floor, so it is measured at a 1e6 times larger floor (where it stands above
+    linear in the floor, so it is measured at a floor of 1e-4 kg (where it stands above
     round-off) and scaled back; at the shipped floor it must stay below 1e-10 of peak, two decades
     inside the exact level's 1e-8."""
     description, samples = _trimule_samples()
-    large = MASS_FLOOR_KG * 1e6
+    large = 1e-4  # [kg]
     F = {floor: solve(build_mujoco_model(description, mass_floor_kg=floor), samples, soft=False).F_a
          for floor in (large, large / 2, MASS_FLOOR_KG, MASS_FLOOR_KG / 2)}
     peak = np.max(np.abs(F[MASS_FLOOR_KG]))
     effect_large = np.max(np.abs(F[large] - F[large / 2])) / peak
     assert effect_large > 1e-9  # the floor acts on F_a (L2_base, L3_base carry it on the R1 axis)
-    assert effect_large * 1e-6 < 1e-10  # linear extrapolation to the shipped floor
+    assert effect_large * (MASS_FLOOR_KG / large) < 1e-10  # linear extrapolation to the shipped floor
     assert np.max(np.abs(F[MASS_FLOOR_KG] - F[MASS_FLOOR_KG / 2])) / peak < 1e-10
 
 
@@ -118,7 +118,7 @@ def test_mass_floor_effect_is_below_the_threshold() -> None:
 def test_mass_floor_effect_on_every_description(spec: str) -> None:
     """Every channel, every shipped description: the floor's effect (twice the change from
     halving it) stays below 1e-9 of the channel's peak, a decade inside the exact level's 1e-8
-    (the largest, the 3-RPS's F_c, is 5.7e-11)."""
+    (the largest, the spherical 3-RRR's F_c, is 5.1e-11)."""
     description = load_description(REPO / spec)
     samples = description_samples(description, samples=5)
     full, half = (solve(build_mujoco_model(description, mass_floor_kg=floor), samples, soft=False)
