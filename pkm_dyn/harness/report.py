@@ -270,10 +270,18 @@ def _publish(staging: Path, out: Path) -> None:
         except OSError as err:
             if err.errno not in (errno.ENOTEMPTY, errno.EEXIST, errno.ENOTDIR, errno.EISDIR):
                 raise
-        if not out.is_dir() or not is_report_folder(out):
-            if out.exists():
-                raise _refusal(out)
+        try:
+            inode = os.stat(out).st_ino
+        except FileNotFoundError:
             continue  # a concurrent run moved it away meanwhile
+        if not out.is_dir() or not is_report_folder(out):
+            try:
+                replaced = os.stat(out).st_ino != inode
+            except FileNotFoundError:
+                replaced = True
+            if not replaced:  # the same folder, and not a report: refuse it
+                raise _refusal(out)
+            continue  # a concurrent run swapped it while it was read: look again
         aside = Path(tempfile.mkdtemp(prefix=f".{out.name}.pkm-dyn-old-", dir=out.parent))
         old = aside / "report"
         try:
