@@ -27,6 +27,7 @@ from typing import Any, Literal
 import numpy as np
 
 from ..errors import DescriptionError
+from .arrays import frozen_array
 
 ExpressedIn = Literal["K", "tool"]
 
@@ -43,14 +44,6 @@ CSV_TIME_SLACK_S = 1e-9
 INERTIA_RTOL = 1e-9
 
 
-def _frozen(value: Any, shape: tuple[int, ...]) -> np.ndarray:
-    array = np.array(value, dtype=float)
-    if array.shape != shape:
-        raise ValueError(f"expected shape {shape}, got {array.shape}")
-    array.setflags(write=False)
-    return array
-
-
 @dataclass(frozen=True)
 class Payload:
     """A rigid payload fixed to platform frame ``frame``: ``mass_kg`` [kg], ``com_m`` (3,) [m] in
@@ -62,8 +55,8 @@ class Payload:
     inertia_com_kg_m2: np.ndarray
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "com_m", _frozen(self.com_m, (3,)))
-        object.__setattr__(self, "inertia_com_kg_m2", _frozen(self.inertia_com_kg_m2, (3, 3)))
+        object.__setattr__(self, "com_m", frozen_array(self.com_m, (3,)))
+        object.__setattr__(self, "inertia_com_kg_m2", frozen_array(self.inertia_com_kg_m2, (3, 3)))
 
 
 @dataclass(frozen=True)

@@ -12,19 +12,12 @@ from typing import Literal
 
 import numpy as np
 
+from .arrays import frozen_array
 from .loads import NO_LOADS, ExternalLoads, Transmission
 
 JointType = Literal["revolute", "continuous", "prismatic", "fixed"]
 ClosureType = Literal["point", "weld"]
 VirtualJointType = Literal["revolute", "prismatic"]
-
-
-def _frozen_array(value: object, shape: tuple[int, ...]) -> np.ndarray:
-    array = np.array(value, dtype=float)
-    if array.shape != shape:
-        raise ValueError(f"expected shape {shape}, got {array.shape}")
-    array.setflags(write=False)
-    return array
 
 
 @dataclass(frozen=True)
@@ -43,8 +36,8 @@ class Inertial:
     inertia_com_kg_m2: np.ndarray
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "com_m", _frozen_array(self.com_m, (3,)))
-        object.__setattr__(self, "inertia_com_kg_m2", _frozen_array(self.inertia_com_kg_m2, (3, 3)))
+        object.__setattr__(self, "com_m", frozen_array(self.com_m, (3,)))
+        object.__setattr__(self, "inertia_com_kg_m2", frozen_array(self.inertia_com_kg_m2, (3, 3)))
 
     @property
     def is_massless(self) -> bool:
@@ -86,8 +79,8 @@ class Joint:
     velocity: float | None = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "origin", _frozen_array(self.origin, (4, 4)))
-        object.__setattr__(self, "axis", _frozen_array(self.axis, (3,)))
+        object.__setattr__(self, "origin", frozen_array(self.origin, (4, 4)))
+        object.__setattr__(self, "axis", frozen_array(self.axis, (3,)))
 
     @property
     def is_moving(self) -> bool:
@@ -130,8 +123,8 @@ class VirtualJoint:
     point_m: np.ndarray
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "axis", _frozen_array(self.axis, (3,)))
-        object.__setattr__(self, "point_m", _frozen_array(self.point_m, (3,)))
+        object.__setattr__(self, "axis", frozen_array(self.axis, (3,)))
+        object.__setattr__(self, "point_m", frozen_array(self.point_m, (3,)))
 
     @property
     def unit(self) -> str:
@@ -223,7 +216,7 @@ class TaskCoordinate:
     index: int = -1
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "axis_K", _frozen_array(self.axis_K, (3,)))
+        object.__setattr__(self, "axis_K", frozen_array(self.axis_K, (3,)))
         if self.kind == "euler" and (self.sequence not in EULER_SEQUENCES or self.index not in (0, 1, 2)):
             raise ValueError(f"euler task coordinate needs a sequence in {EULER_SEQUENCES} and index 0-2")
 
@@ -295,7 +288,7 @@ class Description:
     labels: dict[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "gravity_m_s2", _frozen_array(self.gravity_m_s2, (3,)))
+        object.__setattr__(self, "gravity_m_s2", frozen_array(self.gravity_m_s2, (3,)))
 
     def label(self, joint: str) -> str:
         """The readable name of an actuated or virtual joint: its sidecar ``label``, else its name."""
