@@ -62,13 +62,18 @@ class ForceSeries:
 
 
 def write_csv(path: str | Path, columns: dict[str, np.ndarray]) -> Path:
-    """Write equal-length columns (names carry their units) as CSV."""
+    """Write equal-length columns (names carry their units) as CSV, one row per sample.
+
+    Every value is written as ``repr(float(value))``, the shortest text that reads back to the
+    same double (``nan``, ``inf`` as such), so the CSV round-trips bit for bit. The header goes
+    through :mod:`csv` (names with commas or quotes are quoted); the numbers, which never need
+    quoting, are joined directly: about three times faster than a ``csv.writer`` row by row, with
+    the same bytes (``\\r\\n`` line ends, as ``csv.writer`` writes them).
+    """
     path = Path(path)
     names = list(columns)
     data = np.column_stack([np.asarray(columns[n], dtype=float) for n in names])
     with path.open("w", newline="") as handle:
-        writer = csv.writer(handle)
-        writer.writerow(names)
-        for row in data:
-            writer.writerow([repr(float(v)) for v in row])
+        csv.writer(handle).writerow(names)
+        handle.write("".join(",".join(map(repr, row)) + "\r\n" for row in data.tolist()))
     return path
