@@ -250,6 +250,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--format", default="png", help="figure formats, comma-separated: png, svg, pdf (default: png; "
                                                   "PNG is always written, report.md shows it)")
     p.add_argument("--dpi", type=float, default=None, help="figure resolution [dots per inch], 20 to 1200 (default: 110)")
+    p.add_argument("--tables", default="npz", help="formats of the full records (joint motion, closure forces, joint "
+                                                   "reactions), comma-separated: npz (always), csv (default: npz)")
     study = p.add_argument_group("paper-level sensitivity study (--level paper, default trimule_full only)")
     study.add_argument("--study", action="store_true",
                        help="also sweep the duration and the S-joint mass ratio; the report adds the share curves")

@@ -54,7 +54,8 @@ def test_validate_reports_the_reactions(tmp_path: Path, capsys) -> None:
     group = doc["reactions"]
     assert group["components"] == "K" and group["passed"] and len(group["joints"]) == 15
     assert all(j["max_rel"] < 1e-8 for j in group["joints"].values())
-    header = (tmp_path / "joint_reactions.csv").read_text().splitlines()[0]
-    assert "screw S1 K fx [N]" in header and "pinocchio L1_P child mz [N m]" in header
+    with np.load(tmp_path / "joint_reactions.npz") as record:  # both solvers' records, 15 joints
+        assert record["screw_wrench_K"].shape == record["pinocchio_wrench_child"].shape == (3, 15, 6)
+        assert "S1" in record["screw_joint_names"] and "L1_P" in record["pinocchio_joint_names"]
     assert (tmp_path / "reaction_residuals.png").stat().st_size > 0
     assert "## Joint reactions" in (tmp_path / "report.md").read_text()

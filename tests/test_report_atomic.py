@@ -24,7 +24,7 @@ from pkm_dyn.harness.harness import run_validation
 from .conftest import REPO, TRIMULE_DIR, TRIMULE_SPEC
 
 REPORT_FILES = {"residuals.json", "run.json", "timeseries.csv", "forces.png", "residuals.png", "report.md",
-                "pinocchio_model.npz", "pinocchio_model.csv", "joint_reactions.csv", "reaction_residuals.png"}
+                "pinocchio_model.npz", "joint_reactions.npz", "reaction_residuals.png"}
 
 
 @pytest.fixture(autouse=True)

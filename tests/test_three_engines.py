@@ -60,7 +60,7 @@ def test_a_perturbed_mujoco_side_fails(monkeypatch: pytest.MonkeyPatch) -> None:
 
 def test_report_has_every_pair(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     status = main(["validate", str(TRIMULE_SPEC), "--out", str(tmp_path), "--samples", "5", "--quiet",
-                   "--engines", "screw,pinocchio,mujoco"])
+                   "--engines", "screw,pinocchio,mujoco", "--tables", "npz,csv"])
     assert status == 0
     printed = capsys.readouterr().out
     assert "mujoco - pinocchio" in printed and "soft constraints" in printed
@@ -78,6 +78,9 @@ def test_report_has_every_pair(tmp_path: Path, capsys: pytest.CaptureFixture[str
     assert len(record) == 6  # header and five samples
     for column in ("F_a1 L1_P [N]", "qpos L1_P [m]", "qacc R1 [rad/s^2]", "lambda S1.fx [N]", "soft F_a1 L1_P [N]"):
         assert column in record[0].split(","), column
+    with np.load(tmp_path / "mujoco_model.npz") as npz:  # the same table, exactly
+        assert list(npz["columns"]) == record[0].split(",") and npz["values"].shape == (5, len(npz["columns"]))
+        assert np.array_equal(npz["values"], np.loadtxt(tmp_path / "mujoco_model.csv", delimiter=",", skiprows=1))
 
 
 def test_fig3_overlays_three_engines() -> None:
@@ -106,7 +109,7 @@ def test_missing_extra_is_one_line(tmp_path: Path, monkeypatch: pytest.MonkeyPat
     monkeypatch.setitem(sys.modules, "pkm_dyn.mujoco_model", None)  # makes the import raise ImportError
     out = tmp_path / "report"
     status = main(["validate", str(TRIMULE_SPEC), "--out", str(out), "--samples", "3", "--quiet",
-                   "--engines", "screw,pinocchio,mujoco"])
+                   "--engines", "screw,pinocchio,mujoco", "--tables", "npz,csv"])
     err = capsys.readouterr().err
     assert status == 2
     assert err.count("\n") == 1 and err.startswith("pkm-dyn: error: ") and "pkm-dyn[mujoco]" in err

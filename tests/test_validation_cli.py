@@ -54,7 +54,38 @@ def test_report_shape(exact_report: tuple[int, Path]) -> None:
     assert "PASS" in (out / "report.md").read_text()
     with np.load(out / "pinocchio_model.npz") as record:  # the reference model's full record
         assert record["F_a"].shape == (201, 3) and record["q"].shape[0] == 201
-    assert (out / "pinocchio_model.csv").read_text().startswith("time [s],F_a1 L1_P [N]")
+    assert not (out / "pinocchio_model.csv").exists()  # the CSV views only with --tables csv
+
+
+def test_tables_csv_writes_the_records_as_csv_too(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "report"
+    assert main(["validate", str(TRIMULE_SPEC), "--samples", "7", "--quiet", "--out", str(out), "--tables", "csv"]) == 0
+    capsys.readouterr()
+    record = (out / "pinocchio_model.csv").read_text().splitlines()
+    assert record[0].startswith("time [s],F_a1 L1_P [N]") and len(record) == 8
+    table = np.loadtxt(out / "pinocchio_model.csv", delimiter=",", skiprows=1)
+    with np.load(out / "pinocchio_model.npz") as npz:  # the CSV holds the NPZ's numbers, exactly
+        assert np.array_equal(table[:, 1:4], npz["F_a"]) and np.array_equal(table[:, 0], npz["time_s"])
+    header = (out / "joint_reactions.csv").read_text().splitlines()[0].split(",")
+    reactions = np.loadtxt(out / "joint_reactions.csv", delimiter=",", skiprows=1)
+    with np.load(out / "joint_reactions.npz") as npz:
+        names = list(npz["screw_joint_names"])
+        j = names.index("S1")
+        assert np.array_equal(reactions[:, header.index("screw S1 K fx [N]")], npz["screw_wrench_K"][:, j, 0])
+        j = list(npz["pinocchio_joint_names"]).index("L1_P")
+        assert np.array_equal(reactions[:, header.index("pinocchio L1_P child mz [N m]")],
+                              npz["pinocchio_wrench_child"][:, j, 5])
+
+
+@pytest.mark.parametrize("value, message", [("xlsx", "unknown table format 'xlsx'"), ("npz,", "comma-separated"),
+                                            ("", "comma-separated")])
+def test_tables_option_is_checked_before_solving(tmp_path: Path, capsys: pytest.CaptureFixture[str], value: str,
+                                                 message: str) -> None:
+    assert main(["validate", str(TRIMULE_SPEC), "--samples", "7", "--quiet", "--out", str(tmp_path / "r"),
+                 "--tables", value]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("pkm-dyn: error: --tables") and message in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "r").exists()
 
 
 def test_perturbed_model_fails_the_exact_level(trimule_copy: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

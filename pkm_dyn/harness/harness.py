@@ -470,13 +470,14 @@ def run_cli_validation(args: argparse.Namespace) -> int:
     """``pkm-dyn validate``: check the inputs and ``--out``, run, print the table, write the
     report (atomically), return 0 / 1."""
     from .figures import parse_formats
-    from .report import check_out_folder, run_record, write_report
+    from .report import check_out_folder, parse_tables, run_record, write_report
 
     out = Path(args.out)
     check_out_folder(out)  # a bad --out fails before anything is solved, and nothing is created
     engines = parse_engines(getattr(args, "engines", None))
     formats = parse_formats(getattr(args, "format", "png"))
     dpi = check_dpi(getattr(args, "dpi", None))
+    tables = parse_tables(getattr(args, "tables", "npz"))
     spec, base = study_parameters(args)
     trajectory, samples = None, args.samples
     trajectory_file = getattr(args, "trajectory", None)
@@ -523,7 +524,7 @@ def run_cli_validation(args: argparse.Namespace) -> int:
     if run.mujoco is not None:
         print(format_pairs(run))
     sys.stdout.flush()
-    paths = write_report(run, out, run_record(run, getattr(args, "argv", None)), formats=formats, dpi=dpi)
+    paths = write_report(run, out, run_record(run, getattr(args, "argv", None)), formats=formats, dpi=dpi, tables=tables)
     print(f"\n{verdict_line(run)}; report in {paths['residuals.json'].parent}")
     sys.stdout.flush()
     return 0 if run.passed else 1

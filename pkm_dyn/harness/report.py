@@ -5,13 +5,16 @@ function of the inputs, byte-identical across identical runs), ``run.json`` (wha
 run to run: the tool version, the date, the command line, timings; it also marks the folder as
 a pkm-dyn report), ``timeseries.csv`` (time and both solvers' F_a and F_c, units in the
 headers), the figures ``forces``, ``residuals``, ``reaction_residuals`` (the joint reactions'
-residuals), each as ``.png`` or the formats asked for (``--format png,svg,pdf``), and ``joint_reactions.csv`` (both solvers' reactions, in K and in each child
-frame), ``report.md`` (the tables and the assumptions), ``pinocchio_model.npz`` / ``.csv`` (the
-reference model's joint motion, closure forces and residuals), for the paper level
-``ablation``, and with a sensitivity study (``--study``) ``sensitivity_duration`` and
-``sensitivity_mass_ratio``. With ``--engines ...,mujoco`` also ``mujoco_model.csv`` (MuJoCo's
-joint motion, closure forces, residuals and soft answer) and the figure ``mujoco_soft``; the
-third engine's pairs are in ``residuals.json`` (:mod:`.engines`).
+residuals), each as ``.png`` or the formats asked for (``--format png,svg,pdf``),
+``report.md`` (the tables and the assumptions), and the full records as NPZ:
+``pinocchio_model.npz`` (the reference model's joint motion, closure forces and residuals) and
+``joint_reactions.npz`` (both solvers' reactions, in K and in each child frame); with
+``--tables npz,csv`` also as ``pinocchio_model.csv`` and ``joint_reactions.csv``. For the paper
+level ``ablation``, and with a sensitivity study (``--study``) ``sensitivity_duration`` and
+``sensitivity_mass_ratio``. With ``--engines ...,mujoco`` also ``mujoco_model.npz`` (and
+``.csv`` with ``--tables``: MuJoCo's joint motion, closure forces, residuals and soft answer)
+and the figure ``mujoco_soft``; the third engine's pairs are in ``residuals.json``
+(:mod:`.engines`).
 
 A report cannot lie: every file is written into a temporary folder beside ``--out`` and the
 folder is renamed into place only when complete (an existing report is first renamed aside whole,
@@ -45,6 +48,11 @@ from .harness import ASSUMPTION_FLAGS, ValidationRun, format_ablation, verdict_l
 from .figures import DEFAULT_DPI, parse_formats, save_figure
 from .plots import plot_ablation, plot_fig3, plot_reaction_residuals, plot_residuals
 
+#: The formats of the full records (``pinocchio_model``, ``joint_reactions``, ``mujoco_model``):
+#: NPZ, exact and fast, is always written; CSV (a spreadsheet's view of the same numbers, exact
+#: too) on request, ``--tables npz,csv``: it costs about 0.5 us a value, a few seconds for the
+#: joint reactions of a 10,000-sample run, which the NPZ writes in a few hundredths.
+TABLE_FORMATS = ("npz", "csv")
 #: The file that marks a folder as a pkm-dyn report (with ``"tool": "pkm-dyn"`` inside).
 MARKER = "run.json"
 #: Times a publication retries when concurrent runs keep replacing ``--out`` under it.
@@ -307,18 +315,60 @@ def _publish(staging: Path, out: Path) -> None:
                       "replacing it)")
 
 
+def parse_tables(value: str | tuple[str, ...] | list[str] | None) -> tuple[str, ...]:
+    """``"npz,csv"`` (or a sequence) as a tuple of record formats, ``npz`` first and always
+    there. Raises :class:`~pkm_dyn.errors.OptionError` (``--tables``) for an unknown or empty one."""
+    if value is None:
+        return ("npz",)
+    parts = [p.strip().lower() for p in (value.split(",") if isinstance(value, str) else value)]
+    if not parts or any(not p for p in parts):
+        raise OptionError("--tables", f"expects a comma-separated list of {', '.join(TABLE_FORMATS)}, got {value!r}")
+    unknown = [p for p in parts if p not in TABLE_FORMATS]
+    if unknown:
+        raise OptionError("--tables", f"unknown table format {unknown[0]!r} (use {', '.join(TABLE_FORMATS)})")
+    return ("npz",) + tuple(dict.fromkeys(p for p in parts if p != "npz"))
+
+
+def _save_npz(path: Path, arrays: dict[str, np.ndarray]) -> Path:
+    """An uncompressed NPZ (``np.load`` reads it back): doubles of a trajectory compress by
+    ~10 % at ~30x the cost, so the few megabytes are not worth the time."""
+    with path.open("wb") as handle:
+        np.savez(handle, **arrays)
+    return path
+
+
+def _reactions_arrays(run: ValidationRun) -> dict[str, np.ndarray]:
+    """``joint_reactions.npz``: time and both solvers' reaction records
+    (:meth:`~pkm_dyn.joint_reactions.JointReactions.npz_arrays`, prefixed ``screw_`` and
+    ``pinocchio_``)."""
+    arrays = {"time_s": run.reference.forces.time_s}
+    arrays.update(run.candidate.reactions.npz_arrays())
+    arrays.update(run.reference.reactions.npz_arrays())
+    return arrays
+
+
+def _columns_arrays(columns: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """A CSV-style table as NPZ arrays: ``columns`` (the names with units, in order) and
+    ``values`` (N, columns)."""
+    names = list(columns)
+    return {"columns": np.array(names, dtype=str),
+            "values": np.column_stack([np.asarray(columns[n], dtype=float) for n in names])}
+
+
 def _write_files(run: ValidationRun, folder: Path, residuals: str, marker: str, formats: tuple[str, ...],
-                 dpi: float) -> dict[str, Path]:
+                 dpi: float, tables: tuple[str, ...] = ("npz",)) -> dict[str, Path]:
     """Every report file into ``folder`` (the staging folder); returns them by name."""
     paths = {"residuals.json": folder / "residuals.json"}
     paths["residuals.json"].write_text(residuals)
     paths["timeseries.csv"] = write_csv(folder / "timeseries.csv", timeseries_columns(run))
     figures = [("forces", plot_fig3), ("residuals", plot_residuals)]
     if run.reactions is not None:
-        columns = {"time [s]": run.reference.forces.time_s}
-        columns.update(run.candidate.reactions.columns())
-        columns.update(run.reference.reactions.columns())
-        paths["joint_reactions.csv"] = write_csv(folder / "joint_reactions.csv", columns)
+        paths["joint_reactions.npz"] = _save_npz(folder / "joint_reactions.npz", _reactions_arrays(run))
+        if "csv" in tables:
+            columns = {"time [s]": run.reference.forces.time_s}
+            columns.update(run.candidate.reactions.columns())
+            columns.update(run.reference.reactions.columns())
+            paths["joint_reactions.csv"] = write_csv(folder / "joint_reactions.csv", columns)
         figures.append(("reaction_residuals", plot_reaction_residuals))
     if run.ablation:
         figures.append(("ablation", plot_ablation))
@@ -335,11 +385,15 @@ def _write_files(run: ValidationRun, folder: Path, residuals: str, marker: str, 
         paths.update(save_figure(plot(run), folder, stem, formats, dpi))
     # the reference model's full record: q, v, a of every tree joint, closure forces, residuals
     if run.mujoco is not None:  # the third engine's record: joint motion, closure forces, residuals
-        paths["mujoco_model.csv"] = write_csv(folder / "mujoco_model.csv", run.mujoco.result.columns())
+        columns = run.mujoco.result.columns()
+        paths["mujoco_model.npz"] = _save_npz(folder / "mujoco_model.npz", _columns_arrays(columns))
+        if "csv" in tables:
+            paths["mujoco_model.csv"] = write_csv(folder / "mujoco_model.csv", columns)
     paths["pinocchio_model.npz"] = folder / "pinocchio_model.npz"
     run.reference.save_npz(paths["pinocchio_model.npz"])
-    paths["pinocchio_model.csv"] = folder / "pinocchio_model.csv"
-    run.reference.save_csv(paths["pinocchio_model.csv"])
+    if "csv" in tables:
+        paths["pinocchio_model.csv"] = folder / "pinocchio_model.csv"
+        run.reference.save_csv(paths["pinocchio_model.csv"])
     paths["report.md"] = folder / "report.md"
     paths["report.md"].write_text(report_markdown(run))
     paths[MARKER] = folder / MARKER
@@ -348,13 +402,15 @@ def _write_files(run: ValidationRun, folder: Path, residuals: str, marker: str, 
 
 
 def write_report(run: ValidationRun, out_dir: Path, record: dict | None = None, *,
-                 formats: str | tuple[str, ...] = ("png",), dpi: float = DEFAULT_DPI) -> dict[str, Path]:
+                 formats: str | tuple[str, ...] = ("png",), dpi: float = DEFAULT_DPI,
+                 tables: str | tuple[str, ...] = ("npz",)) -> dict[str, Path]:
     """Write every report file into a temporary folder beside ``out_dir`` and rename it to
     ``out_dir`` when complete (module docstring); return the files by name, under ``out_dir``.
 
     ``record``: the ``run.json`` document (default :func:`run_record` without a command line).
     ``formats``: the figures' formats (``"png,svg,pdf"`` or a tuple; PNG is always written, the
-    report links it); ``dpi``: their resolution [dots per inch].
+    report links it); ``dpi``: their resolution [dots per inch]; ``tables``: the full records'
+    formats (``"npz,csv"`` or a tuple; NPZ is always written, :data:`TABLE_FORMATS`).
     Raises :class:`~pkm_dyn.errors.OptionError` for an ``out_dir`` that is not empty and not a
     report, :class:`~pkm_dyn.errors.PkmDynError` naming the path for any other failure to write.
     """
@@ -362,6 +418,7 @@ def write_report(run: ValidationRun, out_dir: Path, record: dict | None = None, 
     target = Path(os.path.abspath(out))  # "." and ".." resolved: renames need a real name
     check_out_folder(out)
     formats = parse_formats(formats)
+    tables = parse_tables(tables)
     record = run_record(run) if record is None else record
     # both JSON documents are checked strict before anything is created
     residuals = strict_json(residuals_json(run), out / "residuals.json")
@@ -371,7 +428,7 @@ def write_report(run: ValidationRun, out_dir: Path, record: dict | None = None, 
         target.parent.mkdir(parents=True, exist_ok=True)
         staging = Path(tempfile.mkdtemp(prefix=f".{target.name}.pkm-dyn-tmp-", dir=target.parent))
         staging.chmod(0o777 & ~_umask())  # mkdtemp's 0700 would hide the published report from others
-        paths = _write_files(run, staging, residuals, marker, formats, float(dpi))
+        paths = _write_files(run, staging, residuals, marker, formats, float(dpi), tables)
         _publish(staging, target)
         staging = None
     except OSError as err:
