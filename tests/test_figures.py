@@ -62,7 +62,7 @@ def test_panels_carry_the_labels_and_the_caption(shared_frame_run) -> None:
     fig = plot_fig3(shared_frame_run)
     titles = _titles(fig)
     assert titles[0] == "(a) F_a1 limb 1 actuator (L1_P)" and titles[3] == "(d) F_c1 constraint couple about c (Mc)"
-    assert fig.get_supxlabel() == SIGN_CAPTION and "positive" in SIGN_CAPTION
+    assert " ".join(fig.get_supxlabel().split()) == SIGN_CAPTION and "positive" in SIGN_CAPTION  # wrapped to the width
     assert "Fig. 3" in fig.get_suptitle()
 
 
@@ -136,3 +136,51 @@ def test_loads_formats_and_dpi(tmp_path: Path, capsys) -> None:
         assert (out / f"{stem}.png").read_bytes().startswith(PNG_MAGIC) and (out / f"{stem}.pdf").read_bytes().startswith(b"%PDF")
     assert main(["loads", "trimule_loaded", "--format", "gif", "--out", str(tmp_path / "x"), "--quiet"]) == 2
     assert "--format: unknown format 'gif'" in capsys.readouterr().err
+
+
+def test_envelope_keeps_every_bin_s_extremes_and_gaps() -> None:
+    import numpy as np
+
+    from pkm_dyn.harness.plots import envelope
+
+    rng = np.random.default_rng(3)
+    t = np.linspace(0.0, 2.0, 10_001)
+    y = np.sin(3.0 * t) + 1e-3 * rng.standard_normal(t.size)
+    y[4000:4100] = np.nan  # a gap (log plot of an exact zero)
+    y[777] = 5.0  # a one-sample spike must survive
+    x_env, y_env = envelope(t, y, bins=500)
+    assert y_env.size <= 2 * 500 + 2 and np.all(np.diff(x_env) >= 0.0)  # in time order
+    assert np.nanmax(y_env) == 5.0 and np.nanmin(y_env) == np.nanmin(y)
+    # every drawn point is a real sample
+    index = np.searchsorted(t, x_env)
+    assert np.array_equal(t[index], x_env)
+    assert np.array_equal(np.isnan(y[index]) | np.isnan(y_env), np.isnan(y_env))
+    assert np.array_equal(y[index][~np.isnan(y_env)], y_env[~np.isnan(y_env)])
+    # each bin's extremes are drawn: the envelope's max and min over every bin's span match the data's
+    width = -(-t.size // 500)
+    for start in range(0, t.size, width):
+        chunk = y[start:start + width]
+        inside = (x_env >= t[start]) & (x_env <= t[min(start + width, t.size) - 1])
+        if np.isnan(chunk).all():
+            assert np.isnan(y_env[inside]).all()
+        else:
+            assert np.nanmax(y_env[inside]) == np.nanmax(chunk) and np.nanmin(y_env[inside]) == np.nanmin(chunk)
+    assert np.isnan(y_env).any()  # the gap stays a gap
+    short_x, short_y = envelope(t[:900], y[:900], bins=500)  # few samples: drawn as they are
+    assert short_x is t[:900].base or np.array_equal(short_x, t[:900])
+    assert np.array_equal(short_y, y[:900])
+
+
+def test_report_pngs_are_enveloped_vector_figures_are_not(shared_frame_run, tmp_path: Path, monkeypatch) -> None:
+    from pkm_dyn.harness import report
+    from pkm_dyn.harness.plots import ENVELOPE_BINS
+
+    asked: list = []
+    for name in ("plot_fig3", "plot_residuals"):
+        original = getattr(report, name)
+        monkeypatch.setattr(report, name, lambda run, bins, _f=original: asked.append(bins) or _f(run, bins))
+    report.write_report(shared_frame_run, tmp_path / "png")
+    assert asked == [ENVELOPE_BINS, ENVELOPE_BINS]
+    asked.clear()
+    report.write_report(shared_frame_run, tmp_path / "svg", formats="png,svg")  # zoomable: every sample
+    assert asked == [None, None]

@@ -6,6 +6,8 @@ virtual joint (:meth:`pkm_dyn.description.Description.label`); the layout is mat
 constrained layout, so two-line titles, the caption and the suptitle never overlap."""
 from __future__ import annotations
 
+import textwrap
+
 import numpy as np
 from matplotlib.figure import Figure
 
@@ -22,6 +24,48 @@ ROUND_OFF_REL = 1e-11
 SIGN_CAPTION = ("F_a: generalised force of each actuated joint, positive when it pushes along the joint's positive "
                 "direction; F_c: the force (couple) each locked virtual joint carries along (about) its axis, positive "
                 "along the axis; residual = screw theory - Pinocchio")
+
+
+#: Bins of :func:`envelope` across a panel's time axis: two points a bin, so a 4.2-inch panel is
+#: drawn exactly (every pixel column shows its samples' extremes) up to 2 * 2000 / 4.2 = 950 dpi
+#: of samples, twice the 470 dpi a bin per pixel needs. The default 110 dpi is 460 pixels.
+ENVELOPE_BINS = 2000
+#: Average width of a caption character in em (DejaVu Sans, the default font, averages ~0.55):
+#: the sign caption is wrapped to the figure width with this, as matplotlib's own ``wrap=True``
+#: would, but without its per-word measuring at every draw (0.1 s a figure).
+CAPTION_EM = 0.6
+
+
+def envelope(x: np.ndarray, y: np.ndarray, bins: int = ENVELOPE_BINS) -> tuple[np.ndarray, np.ndarray]:
+    """The samples a line plot of ``(x, y)`` can show on ``bins`` pixel columns: in each of
+    ``bins`` runs of consecutive samples, its smallest and its largest ``y``, in time order (a
+    subset of the samples, so every drawn point is a real one; NaN gaps stay gaps). With at
+    most ``2 * bins`` samples, ``(x, y)`` unchanged."""
+    x, y = np.asarray(x), np.asarray(y, dtype=float)
+    n = y.shape[0]
+    if n <= 2 * bins:
+        return x, y
+    width = -(-n // bins)  # samples a bin (the last one shorter)
+    count = -(-n // width)
+    padded = np.full(count * width, np.nan)
+    padded[:n] = y
+    rows = padded.reshape(count, width)
+    empty = np.isnan(rows).all(axis=1)
+    low = np.where(np.isnan(rows), np.inf, rows).argmin(axis=1)
+    high = np.where(np.isnan(rows), -np.inf, rows).argmax(axis=1)
+    first, second = np.minimum(low, high), np.maximum(low, high)
+    start = np.arange(count) * width
+    index = np.column_stack([start + first, start + second]).ravel()
+    index = np.minimum(index, n - 1)  # the padding is never the extreme of a non-empty bin
+    out_y = y[index]
+    out_y[np.repeat(empty, 2)] = np.nan  # an all-NaN bin: a gap
+    return x[index], out_y
+
+
+def _caption(fig: Figure, text: str, fontsize: float) -> None:
+    """``text`` as the figure's bottom caption, wrapped to the figure's width."""
+    width_pt = fig.get_figwidth() * 72.0
+    fig.supxlabel(textwrap.fill(text, width=max(20, int(0.95 * width_pt / (CAPTION_EM * fontsize)))), fontsize=fontsize)
 
 
 def _grid(count: int) -> tuple[int, int]:
@@ -48,10 +92,15 @@ def _quantity(channel: str, unit: str) -> str:
     return "constraint moment" if unit == "N m" else "constraint force"
 
 
-def plot_fig3(run) -> Figure:
+def _line(t: np.ndarray, y: np.ndarray, bins: int | None) -> tuple[np.ndarray, np.ndarray]:
+    return (t, y) if bins is None else envelope(t, y, bins)
+
+
+def plot_fig3(run, bins: int | None = ENVELOPE_BINS) -> Figure:
     """Fig. 3 of the paper: (a-c) actuated forces of both models versus time, (d-f) the
     constraint moment and forces; generally the f actuator channels then the 6 - f constraint
-    channels, six panels in all."""
+    channels, six panels in all. ``bins``: each line drawn through its :func:`envelope` on that
+    many columns (None: every sample, for vector formats that can be zoomed into)."""
     ref, cand = run.reference.forces, run.candidate.forces
     labels = channel_labels(ref)
     R, C = stacked(ref), stacked(cand)
@@ -63,10 +112,11 @@ def plot_fig3(run) -> Figure:
     cand_label = "screw theory (paper's assumptions)" if run.level == "paper" else "screw theory (Eqs. 9-10)"
     for k, (channel, name, unit) in enumerate(labels):
         ax = axes.flat[k]
-        ax.plot(t, R[:, k], color="0.2", lw=2.2, label="Pinocchio closed-loop model")
-        ax.plot(t, C[:, k], color="tab:red", lw=1.2, ls="--", label=cand_label)
+        ax.plot(*_line(t, R[:, k], bins), color="0.2", lw=2.2, label="Pinocchio closed-loop model")
+        ax.plot(*_line(t, C[:, k], bins), color="tab:red", lw=1.2, ls="--", label=cand_label)
         if third is not None:
-            ax.plot(t, third[:, k], color="tab:green", lw=1.0, ls=":", label="MuJoCo (own URDF parser and dynamics)")
+            ax.plot(*_line(t, third[:, k], bins), color="tab:green", lw=1.0, ls=":",
+                    label="MuJoCo (own URDF parser and dynamics)")
         ax.set_title(f"({LETTERS[k]}) {_panel_name(run, channel, name)}", fontsize=9)
         ax.set_ylabel(f"{_quantity(channel, unit)} [{unit}]")
         ax.grid(alpha=0.3)
@@ -76,13 +126,13 @@ def plot_fig3(run) -> Figure:
         ax.set_xlabel("time t [s]")
     axes.flat[0].legend(fontsize=8, loc="best")
     fig.suptitle(_figure_title(run, "actuation and constraint forces"), fontsize=11)
-    fig.supxlabel(SIGN_CAPTION, fontsize=7, wrap=True)
+    _caption(fig, SIGN_CAPTION, 7)
     return fig
 
 
-def plot_residuals(run) -> Figure:
+def plot_residuals(run, bins: int | None = ENVELOPE_BINS) -> Figure:
     """|residual| (screw - Pinocchio) of every channel versus time, log scale, with the pass
-    threshold drawn at threshold_rel x the channel's scale."""
+    threshold drawn at threshold_rel x the channel's scale (``bins`` as in :func:`plot_fig3`)."""
     labels = channel_labels(run.reference.forces)
     residual = run.comparison.residual
     rows, cols = _grid(len(labels))
@@ -94,7 +144,7 @@ def plot_residuals(run) -> Figure:
         ax = axes.flat[k]
         magnitude = np.abs(residual[:, k])
         # samples where both solvers agree to the last bit have no logarithm: leave gaps there
-        ax.semilogy(t, np.where(magnitude > 0.0, magnitude, np.nan), color="tab:blue", lw=1.0)
+        ax.semilogy(*_line(t, np.where(magnitude > 0.0, magnitude, np.nan), bins), color="tab:blue", lw=1.0)
         positive = magnitude[magnitude > 0.0]
         floor = 1e-17 * stats.scale  # below double-precision resolution of the channel
         ax.axhline(threshold * stats.scale, color="tab:red", ls=":", lw=1.0, label=f"threshold {threshold:g} x peak")
@@ -123,7 +173,7 @@ def plot_residuals(run) -> Figure:
         ax.set_xlabel("time t [s]")
     axes.flat[0].legend(fontsize=8, loc="upper right")
     fig.suptitle(_figure_title(run, "|screw theory - Pinocchio|"), fontsize=11)
-    fig.supxlabel(SIGN_CAPTION, fontsize=7, wrap=True)
+    _caption(fig, SIGN_CAPTION, 7)
     return fig
 
 

@@ -46,7 +46,7 @@ from .engines import format_pairs, plot_soft_constraints
 from .engines import json_section as engines_json
 from .harness import ASSUMPTION_FLAGS, ValidationRun, format_ablation, verdict_line
 from .figures import DEFAULT_DPI, parse_formats, save_figure
-from .plots import plot_ablation, plot_fig3, plot_reaction_residuals, plot_residuals
+from .plots import ENVELOPE_BINS, plot_ablation, plot_fig3, plot_reaction_residuals, plot_residuals
 
 #: The formats of the full records (``pinocchio_model``, ``joint_reactions``, ``mujoco_model``):
 #: NPZ, exact and fast, is always written; CSV (a spreadsheet's view of the same numbers, exact
@@ -361,7 +361,10 @@ def _write_files(run: ValidationRun, folder: Path, residuals: str, marker: str, 
     paths = {"residuals.json": folder / "residuals.json"}
     paths["residuals.json"].write_text(residuals)
     paths["timeseries.csv"] = write_csv(folder / "timeseries.csv", timeseries_columns(run))
-    figures = [("forces", plot_fig3), ("residuals", plot_residuals)]
+    # PNG lines go through their pixel envelope (plots.envelope: the same picture, a fraction of
+    # the points); vector formats, which a reader zooms into, get every sample
+    bins = ENVELOPE_BINS if set(formats) == {"png"} else None
+    figures = [("forces", lambda r: plot_fig3(r, bins)), ("residuals", lambda r: plot_residuals(r, bins))]
     if run.reactions is not None:
         paths["joint_reactions.npz"] = _save_npz(folder / "joint_reactions.npz", _reactions_arrays(run))
         if "csv" in tables:
