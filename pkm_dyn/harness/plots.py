@@ -10,6 +10,7 @@ import textwrap
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import LogLocator, MaxNLocator, NullLocator
 
 from .compare import channel_labels, stacked
 
@@ -68,6 +69,17 @@ def _caption(fig: Figure, text: str, fontsize: float) -> None:
     fig.supxlabel(textwrap.fill(text, width=max(20, int(0.95 * width_pt / (CAPTION_EM * fontsize)))), fontsize=fontsize)
 
 
+def _few_ticks(ax, log: bool = False) -> None:
+    """At most ~5 labelled ticks an axis, no minor ticks: a six-panel figure's ticks are most of
+    its drawing time (every tick is five artists), and more labels do not read better."""
+    ax.xaxis.set_major_locator(MaxNLocator(5, steps=[1, 2, 2.5, 5, 10]))
+    if log:  # a decade range of 1e-17 to 1e-6 of peak: a label every few decades
+        ax.yaxis.set_major_locator(LogLocator(numticks=6))
+        ax.yaxis.set_minor_locator(NullLocator())
+    else:
+        ax.yaxis.set_major_locator(MaxNLocator(5, steps=[1, 2, 2.5, 5, 10]))
+
+
 def _grid(count: int) -> tuple[int, int]:
     cols = 3 if count > 2 else count
     return int(np.ceil(count / cols)), cols
@@ -119,6 +131,7 @@ def plot_fig3(run, bins: int | None = ENVELOPE_BINS) -> Figure:
                     label="MuJoCo (own URDF parser and dynamics)")
         ax.set_title(f"({LETTERS[k]}) {_panel_name(run, channel, name)}", fontsize=9)
         ax.set_ylabel(f"{_quantity(channel, unit)} [{unit}]")
+        _few_ticks(ax)
         ax.grid(alpha=0.3)
     for ax in axes.flat[len(labels):]:
         ax.set_visible(False)
@@ -166,7 +179,8 @@ def plot_residuals(run, bins: int | None = ENVELOPE_BINS) -> Figure:
             summary = f"max {stats.max_rel:.1e} of peak"
         ax.set_title(f"({LETTERS[k]}) {_panel_name(run, channel, name)}\n{summary}", fontsize=9)
         ax.set_ylabel(f"|residual| [{unit}]")
-        ax.grid(alpha=0.3, which="both")
+        _few_ticks(ax, log=True)
+        ax.grid(alpha=0.3)
     for ax in axes.flat[len(labels):]:
         ax.set_visible(False)
     for ax in axes[-1]:
