@@ -26,13 +26,17 @@ Every sample's residuals are checked against floors (:data:`POSITION_FLOOR`,
 """
 from __future__ import annotations
 
+import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg.lapack import dgecon, dgesv, dgetrf, dgetrs, dlange
 
 from ..errors import KinematicsError, SingularityError, WorkspaceError
-from .model import ClosedLoopModel, closure_errors, extracted
+from ..trajectory import TaskSamples
+from .model import ClosedLoopModel, extracted
 from .task import TaskFunctions
 
 #: Bound on the condition number of K and of the force matrix [S J^T] [-]. A solve with
@@ -82,37 +86,34 @@ ACCELERATION_FLOOR = 1e-8
 JOINT_LIMIT_TOLERANCE = 1e-9
 
 
-@dataclass(frozen=True)
-class SampleKinematics:
-    """Closed-loop kinematics of one sample.
-
-    Attributes:
-        q, v, a: configuration, velocity, acceleration of the tree [rad, m; /s; /s^2].
-        J: closure Jacobian at q, shape (m, nv).
-        iterations: Newton iterations used.
-        position_residual, velocity_residual, acceleration_residual: max |closure row| of
-            ``c(q)``, ``J v`` and ``J a + gamma`` (re-evaluated by Pinocchio after the solve).
-        task_position_residual, task_velocity_residual, task_acceleration_residual: max |task
-            row| errors [m or rad, /s, /s^2].
-        condition_number: condition number of K at q.
-    """
-
-    q: np.ndarray
-    v: np.ndarray
-    a: np.ndarray
-    J: np.ndarray
-    iterations: int
-    position_residual: float
-    velocity_residual: float
-    acceleration_residual: float
-    task_position_residual: float
-    task_velocity_residual: float
-    task_acceleration_residual: float
-    condition_number: float
+#: Adams-Bashforth order of the Newton predictor: the guess at sample k integrates the
+#: polynomial through the velocities of the last ORDER samples from t_{k-1} to t_k (exact
+#: velocities from the previous solutions), an error of O(dt^(ORDER+1)): with 10,000 samples of
+#: a 2 s path, ~1e-16, inside the Newton tolerance, so most samples need no Newton step at all.
+PREDICTOR_ORDER = 4
+#: Sum of |weights| / dt above which the predictor falls back to first order at that sample
+#: (uniform steps give 6.7 at order 4; very uneven steps give wild extrapolation instead) [-].
+PREDICTOR_WEIGHT_LIMIT = 8.0
+#: A least-squares Newton step comes from an LU factorization of a square K when LAPACK's
+#: estimate of its 1-norm condition number times this factor stays below the condition bound:
+#: the 2-norm condition number is at most nv times the 1-norm one (<= 21 here), and the estimate
+#: is a lower bound rarely a factor 3 off, so all of K's singular values are then above
+#: ``s_max / bound`` and the step equals the truncated-SVD step, at a tenth of the cost [-].
+LU_GUARD = 1e3
+#: Condition number up to which :func:`singular_values` takes a square matrix's singular values
+#: from its Gram matrix (above it, from its SVD) [-]: 100, three times the largest met along the
+#: shipped trajectories (31), where the Gram's round-off on the condition number is 1.3e-11.
+GRAM_CONDITION_LIMIT = 100.0
 
 
 def _max_abs(values: np.ndarray) -> float:
     return float(np.max(np.abs(values))) if values.size else 0.0
+
+
+def _row_max_abs(values: np.ndarray) -> np.ndarray:
+    """max |row| per sample of (N, ...) values (0 for empty rows)."""
+    flat = np.abs(values.reshape(values.shape[0], -1))
+    return flat.max(axis=1) if flat.shape[1] else np.zeros(values.shape[0])
 
 
 def rate_floors(v: np.ndarray, a: np.ndarray) -> tuple[float, float]:
@@ -136,8 +137,43 @@ def rate_floors(v: np.ndarray, a: np.ndarray) -> tuple[float, float]:
             ACCELERATION_FLOOR * max(1.0, _max_abs(a), v_scale * v_scale))
 
 
+def rate_floors_batch(v: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`rate_floors` of N samples at once: v, a (N, nv) -> floor_v, floor_a (N,)."""
+    v_scale = _row_max_abs(v)
+    return (VELOCITY_FLOOR * np.maximum(1.0, v_scale),
+            ACCELERATION_FLOOR * np.maximum(np.maximum(1.0, _row_max_abs(a)), v_scale * v_scale))
+
+
+def predictor_weights(time_s: np.ndarray, order: int = PREDICTOR_ORDER) -> np.ndarray:
+    r"""Weights W (N, order) of the Adams-Bashforth predictor: the guess at sample k >= 1 is
+    ``integrate(q_{k-1}, sum_j W[k, j] v_{k-order+j})`` (entries for samples before 0 are zero).
+
+    The order is ``min(k, order)``: ``w = dt_k * w~`` with ``sum_j w~_j s_j^p = 1 / (p + 1)``
+    (p = 0 .. order - 1), ``s_j = (t_{k-j} - t_{k-1}) / dt_k``, ``dt_k = t_k - t_{k-1}``: the
+    integral from t_{k-1} to t_k of the polynomial through those velocities. Uniform steps give
+    the classical coefficients (order 4: 55, -59, 37, -9 over 24).
+    """
+    t = np.asarray(time_s, dtype=float)
+    n = t.shape[0]
+    W = np.zeros((n, order))
+    for h in range(1, order + 1):
+        ks = np.arange(h, n) if h == order else np.arange(h, min(h + 1, n))
+        if ks.size == 0:
+            continue
+        dt = t[ks] - t[ks - 1]
+        s = (t[ks[:, None] - np.arange(1, h + 1)[None, :]] - t[ks - 1][:, None]) / dt[:, None]  # (len, h)
+        vander = s[:, None, :] ** np.arange(h)[None, :, None]  # [p, j] = s_j^p
+        moments = 1.0 / np.arange(1, h + 1)
+        w = np.linalg.solve(vander, np.broadcast_to(moments, (ks.size, h))[..., None])[..., 0]
+        wild = ~(np.abs(w).sum(axis=1) <= PREDICTOR_WEIGHT_LIMIT)
+        w[wild] = 0.0
+        w[wild, 0] = 1.0
+        W[ks[:, None], order - np.arange(1, h + 1)[None, :]] = dt[:, None] * w
+    return W
+
+
 class KinematicsWorkspace:
-    """Mutable Pinocchio data for solving samples of one model (one per solve; not shared)."""
+    """Mutable Pinocchio data for the closed-loop kinematics of one model (one per solve)."""
 
     def __init__(self, clm: ClosedLoopModel, *, condition_number_bound: float = CONDITION_NUMBER_BOUND,
                  check_joint_limits: bool = True) -> None:
@@ -149,13 +185,25 @@ class KinematicsWorkspace:
         # aliases into the StdVecs (kept alive by self); never append to them afterwards
         self.cms = extracted(clm.constraint_models)
         self.cds = extracted(self.cdatas)
+        self.closure_slots = [(cm, cd, spec.rows) for cm, cd, spec in zip(self.cms, self.cds, clm.closures)]
         self.m = clm.closure_rows
         self.nv = clm.nv
+        self.f = clm.dof
         self.frames = tuple(dict.fromkeys(clm.task_frame_ids))
         self.task_frame_slot = np.array([self.frames.index(fid) for fid in clm.task_frame_ids], dtype=int)
         self.axes = clm.task_axes_K
         self.task_functions = TaskFunctions(clm.description.task_coordinates)
-        self.K = np.zeros((self.m + clm.dof, self.nv))
+        self.angles = any(t.kind != "position" for t in clm.description.task_coordinates)
+        # position coordinates grouped by frame: (frame id, task rows of K, axes (r, 3))
+        self.position_frames = []
+        for slot, fid in enumerate(self.frames):
+            rows = np.flatnonzero(self.task_frame_slot == slot)
+            index: slice | np.ndarray = slice(int(rows[0]), int(rows[-1]) + 1) if np.all(np.diff(rows) == 1) else rows
+            self.position_frames.append((fid, index, self.axes[rows]))
+        self.K = np.zeros((self.m + self.f, self.nv))
+        self.phi = np.zeros(self.m + self.f)
+        self.rhs = np.zeros(self.m + self.f)
+        self.square = self.m + self.f == self.nv
         self.LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
     # ---- positions -------------------------------------------------------------------------
@@ -172,25 +220,51 @@ class KinematicsWorkspace:
         """Task coordinates minus ``x`` [m, rad] (periodic angles wrapped) at ``data.oMi``."""
         return self.task_functions.residuals(self._task_placements(), x)
 
-    def _fill_K(self) -> np.ndarray:
-        """K = [J; J_t] at the configuration of the last ``computeJointJacobians`` + ``calc``."""
-        K = self.K
-        K[: self.m] = pin.getConstraintsJacobian(self.model, self.data, self.clm.constraint_models, self.cdatas)
-        jac = [pin.getFrameJacobian(self.model, self.data, fid, self.LWA) for fid in self.frames]
-        K[self.m:] = self.task_functions.jacobian_rows(self._task_placements(), [jac[s] for s in self.task_frame_slot])
-        return K
+    def task_rotations(self) -> np.ndarray:
+        """Each task coordinate's frame rotation (f, 3, 3) in K at the current ``data.oMf``
+        (as :meth:`evaluate` left it)."""
+        return np.array([self.data.oMf[self.frames[slot]].rotation for slot in self.task_frame_slot])
 
-    def _factor(self, sample: int, time_s: float, stage: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-        """SVD of K, with the singular-pose check."""
-        U, s, Vt = np.linalg.svd(self.K, full_matrices=False)
-        cond = float(s[0] / s[-1]) if s[-1] > 0.0 else float("inf")
-        if not cond <= self.bound:
-            raise SingularityError(
-                sample, time_s,
-                f"singular pose ({stage}): the closure + task Jacobian K has condition number {cond:.3e} "
-                f"> {self.bound:.0e}; the task coordinates do not determine the mechanism here",
-            )
-        return U, s, Vt, cond
+    def evaluate(self, q: np.ndarray, x: np.ndarray) -> float:
+        """At ``q``: the closure and task residuals ``phi = (c(q); value(q) - x)`` [m, rad] and
+        ``K = [J; J_t]`` (``computeJointJacobians``, the closures' ``calc``,
+        ``getConstraintsJacobian``, the task frames' ``LOCAL_WORLD_ALIGNED`` Jacobians), kept in
+        :attr:`phi` and :attr:`K`. Returns max |phi|."""
+        model, data, m, phi, K = self.model, self.data, self.m, self.phi, self.K
+        pin.computeJointJacobians(model, data, q)
+        for cm, cd, rows in self.closure_slots:
+            cm.calc(model, data, cd)
+            phi[rows] = cd.constraint_position_error
+        if m:
+            K[:m] = pin.getConstraintsJacobian(model, data, self.clm.constraint_models, self.cdatas)
+        if not self.angles:  # positions axis_K . p_frame: one placement and one Jacobian per frame
+            task_phi, task_K = phi[m:], K[m:]
+            for fid, rows, axes in self.position_frames:
+                task_phi[rows] = axes @ pin.updateFramePlacement(model, data, fid).translation - x[rows]
+                task_K[rows] = axes @ pin.getFrameJacobian(model, data, fid, self.LWA)[:3]
+        else:
+            placements = self._task_placements()
+            phi[m:] = self.task_functions.residuals(placements, x)
+            jac = [pin.getFrameJacobian(model, data, fid, self.LWA) for fid in self.frames]
+            K[m:] = self.task_functions.jacobian_rows(placements, [jac[s] for s in self.task_frame_slot])
+        return float(np.abs(phi).max())
+
+    def _step(self) -> np.ndarray:
+        """The least-squares Newton step ``K^+ phi`` at the last :meth:`evaluate`, singular
+        values below ``s_max / bound`` dropped: by LU when K is square and clearly within the
+        bound (:data:`LU_GUARD`: then no singular value is dropped and the two agree), else by SVD."""
+        K, phi = self.K, self.phi
+        if self.square:
+            lu, piv, info = dgetrf(K)
+            if info == 0:
+                rcond, info = dgecon(lu, dlange("1", K), norm="1")
+                if info == 0 and rcond * self.bound > LU_GUARD:
+                    step, info = dgetrs(lu, piv, phi)
+                    if info == 0:
+                        return step
+        U, s, Vt = np.linalg.svd(K, full_matrices=False)
+        keep = s > s[0] / self.bound
+        return Vt[keep].T @ ((U[:, keep].T @ phi) / s[keep])
 
     def task_values(self, q: np.ndarray, near: np.ndarray | None = None) -> np.ndarray:
         """Task coordinates at ``q`` [m, rad]; with ``near``, periodic angles are taken within pi
@@ -203,24 +277,17 @@ class KinematicsWorkspace:
     def _newton(self, q: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, int, float]:
         """Damped Newton on closure and task residuals from ``q``. Returns (q, iterations,
         residual); converged when residual < NEWTON_TOLERANCE, which leaves ``data`` at the
-        solution (``computeJointJacobians`` + ``calc`` done, K filled)."""
-        model, data = self.model, self.data
+        solution (``computeJointJacobians`` + ``calc`` done, :attr:`phi` and :attr:`K` filled)."""
         residual = np.inf
         for iteration in range(NEWTON_MAX_ITERATIONS + 1):
-            pin.computeJointJacobians(model, data, q)
-            phi = np.concatenate([closure_errors(model, data, self.cms, self.cds), self._task_residuals(x)])
-            residual = _max_abs(phi)
-            self._fill_K()
+            residual = self.evaluate(q, x)
             if residual < NEWTON_TOLERANCE or not residual < NEWTON_DIVERGENCE or iteration == NEWTON_MAX_ITERATIONS:
                 return q, iteration, residual
-            # least-squares step, singular values below the conditioning bound dropped
-            U, s, Vt = np.linalg.svd(self.K, full_matrices=False)
-            keep = s > s[0] / self.bound
-            step = Vt[keep].T @ ((U[:, keep].T @ phi) / s[keep])
+            step = self._step()
             largest = float(np.max(np.abs(step)))
             if largest > NEWTON_MAX_STEP:  # trust region: stay on the branch being tracked
                 step *= NEWTON_MAX_STEP / largest
-            q = pin.integrate(model, q, -step)
+            q = pin.integrate(self.model, q, -step)
         return q, NEWTON_MAX_ITERATIONS, residual
 
     def _tangent_guess(self, q: np.ndarray, dx: np.ndarray) -> np.ndarray:
@@ -239,7 +306,7 @@ class KinematicsWorkspace:
         the task path from the previous solution (``q_from`` at ``x_from``) is marched in 2, 4,
         ... 2**MAX_BISECTIONS equal steps with tangent predictions (continuation), so that a
         coarse sampling neither fails nor jumps to another assembly branch. Leaves ``data`` at
-        the solution (``computeJointJacobians`` + ``calc`` done, K filled).
+        the solution (``computeJointJacobians`` + ``calc`` done, :attr:`phi` and :attr:`K` filled).
         """
         q, iterations, residual = self._newton(q_guess, x)
         if residual < NEWTON_TOLERANCE and iterations <= QUICK_ITERATIONS:
@@ -265,100 +332,255 @@ class KinematicsWorkspace:
             f"{2**MAX_BISECTIONS}; the trajectory leaves the workspace",
         )
 
-    def check_limits(self, q: np.ndarray, sample: int, time_s: float) -> None:
-        """Raise :class:`WorkspaceError` when q violates a URDF position limit."""
-        clm = self.clm
-        if not self.check_joint_limits or clm.limit_q_indices.size == 0:
-            return
-        values = q[clm.limit_q_indices]
-        low = values < clm.limit_lower - JOINT_LIMIT_TOLERANCE
-        high = values > clm.limit_upper + JOINT_LIMIT_TOLERANCE
-        if np.any(low | high):
-            k = int(np.flatnonzero(low | high)[0])
-            bound = clm.limit_lower[k] if low[k] else clm.limit_upper[k]
-            raise WorkspaceError(
-                sample, time_s,
-                f"joint {clm.limit_names[k]!r} at {values[k]:.6g} is beyond its limit {bound:.6g} "
-                f"({'lower' if low[k] else 'upper'}); the trajectory leaves the workspace",
-            )
+    # ---- velocities --------------------------------------------------------------------------
+    def velocity(self, xd: np.ndarray) -> np.ndarray:
+        """``v`` with ``J v = 0``, ``J_t v = xd`` [rad/s, m/s] (least squares, exact: the system is
+        consistent) with K at the last :meth:`evaluate`. Whether K is well conditioned there is
+        checked afterwards (:func:`condition_numbers`); an exactly singular K gives NaN."""
+        rhs = self.rhs
+        rhs[self.m:] = xd
+        if self.square:
+            _, _, v, info = dgesv(self.K, rhs)
+            return v if info == 0 else np.full(self.nv, np.nan)
+        U, s, Vt = np.linalg.svd(self.K, full_matrices=False)
+        return Vt.T @ ((U.T @ rhs) / s)
 
-    # ---- the whole sample ------------------------------------------------------------------
-    def solve(self, q_guess: np.ndarray, x: np.ndarray, xd: np.ndarray, xdd: np.ndarray,
-              sample: int, time_s: float, *, q_from: np.ndarray, x_from: np.ndarray) -> SampleKinematics:
-        """Positions, velocities and accelerations of one sample, with their residuals.
+    # ---- passes over the samples -------------------------------------------------------------
+    def path(self, samples: TaskSamples, q_start: np.ndarray, x_start: np.ndarray, *,
+             report: Callable[[float], None], seconds: dict[str, float]) -> PathKinematics:
+        """Positions and velocities of every sample, in time order (the position analysis).
 
-        Leaves ``data`` at ``forwardKinematics(q, v, a)`` with the closures' ``calc`` done.
+        Sample 0 starts Newton at ``q_start`` (task coordinates ``x_start``); sample k at the
+        Adams-Bashforth prediction from the previous samples (:func:`predictor_weights`), with
+        the previous solution as the continuation's start (:meth:`solve_positions`). The
+        velocity of each sample, ``v = K^+ (0; xdot)`` with K at its solution, feeds the next
+        prediction. Stops at the first sample Newton cannot solve (``PathKinematics.error``).
+        ``report(fraction)`` is called along the way; ``seconds`` gets ``"positions"`` and
+        ``"kinematics"`` (the velocity solves) wall seconds added.
         """
-        model, data, m = self.model, self.data, self.m
-        q, iterations = self.solve_positions(q_guess, x, sample, time_s, q_from=q_from, x_from=x_from)
-        self.check_limits(q, sample, time_s)
-        placements = self._task_placements()
-        self.task_functions.check_pose(placements, sample, time_s)
-        position_residual = _max_abs(np.concatenate([cd.constraint_position_error for cd in self.cds])) if m else 0.0
-        task_position_residual = _max_abs(self.task_functions.residuals(placements, x))
-        J = self.K[:m].copy()
-        U, s, Vt, cond = self._factor(sample, time_s, "at the solution")
+        n, nv, order = samples.count, self.nv, PREDICTOR_ORDER
+        t, x, xd = samples.time_s, samples.position, samples.velocity
+        Q, K, phi = np.empty((n, self.clm.nq)), np.empty((n,) + self.K.shape), np.empty((n, self.m + self.f))
+        V_padded = np.zeros((n + order, nv))  # V_padded[order + k] = v_k; zeros before sample 0
+        V = V_padded[order:]
+        rotation = np.empty((n, self.f, 3, 3)) if self.angles else None
+        iterations = np.zeros(n, dtype=int)
+        W = predictor_weights(t, order)
+        step = max(1, n // 50)
+        model = self.model
+        q_from, x_from, guess = q_start, x_start, q_start
+        error: WorkspaceError | None = None
+        count = n
+        t_positions = t_velocities = 0.0
+        clock = time.perf_counter
+        for k in range(n):
+            start = clock()
+            if k:
+                q_from, x_from = Q[k - 1], x[k - 1]
+                guess = pin.integrate(model, q_from, W[k] @ V_padded[k:k + order])
+            try:
+                q, iterations[k] = self.solve_positions(guess, x[k], k, float(t[k]), q_from=q_from, x_from=x_from)
+            except WorkspaceError as err:
+                error, count = err, k
+                break
+            Q[k], K[k], phi[k] = q, self.K, self.phi
+            if rotation is not None:
+                rotation[k] = self.task_rotations()
+            middle = clock()
+            V[k] = self.velocity(xd[k])
+            end = clock()
+            t_positions += middle - start
+            t_velocities += end - middle
+            if (k + 1) % step == 0:
+                report((k + 1) / n)
+        seconds["positions"] = seconds.get("positions", 0.0) + t_positions
+        seconds["kinematics"] = seconds.get("kinematics", 0.0) + t_velocities
+        return PathKinematics(count=count, error=error, q=Q, v=V, K=K, phi=phi, iterations=iterations,
+                              task_rotation=rotation)
 
-        def lsq(rhs: np.ndarray) -> np.ndarray:
-            return Vt.T @ ((U.T @ rhs) / s)
-
-        v = lsq(np.concatenate([np.zeros(m), xd]))
+    def drifts(self, q: np.ndarray, v: np.ndarray, *, report: Callable[[float], None]) -> tuple[np.ndarray, ...]:
+        """At each sample's (q, v) (N rows): ``forwardKinematics(q, v, 0)`` and the closures'
+        ``calc``. Returns (J v (N, m), gamma (N, m), frame velocity (N, frames, 6), frame classical
+        acceleration at a = 0 (N, frames, 6)): the closures' velocity errors [m/s, rad/s] and
+        drifts [m/s^2, rad/s^2], and each task frame's ``LOCAL_WORLD_ALIGNED`` velocity and
+        classical acceleration (linear; angular)."""
+        model, data, LWA = self.model, self.data, self.LWA
+        n = q.shape[0]
+        Jv, gamma = np.empty((n, self.m)), np.empty((n, self.m))
+        frame_v, frame_a = np.empty((n, len(self.frames), 6)), np.empty((n, len(self.frames), 6))
         zero = np.zeros(self.nv)
-        pin.forwardKinematics(model, data, q, v, zero)
-        for cm, cd in zip(self.cms, self.cds):
-            cm.calc(model, data, cd)
-        velocity_error = np.concatenate([cd.constraint_velocity_error for cd in self.cds]) if m else np.zeros(0)
-        gamma = np.concatenate([cd.constraint_acceleration_error for cd in self.cds]) if m else np.zeros(0)
-        slot = self.task_frame_slot
-        tf = self.task_functions
-        task_v = [pin.getFrameVelocity(model, data, fid, self.LWA) for fid in self.frames]
-        task_v = [task_v[s] for s in slot]
-        drift = [pin.getFrameClassicalAcceleration(model, data, fid, self.LWA) for fid in self.frames]
-        task_velocity_residual = _max_abs(tf.rates(placements, task_v) - xd)
-        drift_t = tf.accelerations(placements, task_v, [drift[s] for s in slot])
+        slots, frames = self.closure_slots, tuple(enumerate(self.frames))
+        step = max(1, n // 25)
+        for k in range(n):
+            pin.forwardKinematics(model, data, q[k], v[k], zero)
+            for cm, cd, rows in slots:
+                cm.calc(model, data, cd)
+                Jv[k, rows] = cd.constraint_velocity_error
+                gamma[k, rows] = cd.constraint_acceleration_error
+            for slot, fid in frames:
+                frame_v[k, slot] = pin.getFrameVelocity(model, data, fid, LWA).vector
+                frame_a[k, slot] = pin.getFrameClassicalAcceleration(model, data, fid, LWA).vector
+            if (k + 1) % step == 0:
+                report((k + 1) / n)
+        return Jv, gamma, frame_v, frame_a
 
-        a = lsq(np.concatenate([-gamma, xdd - drift_t]))
-        pin.forwardKinematics(model, data, q, v, a)
-        for cm, cd in zip(self.cms, self.cds):
-            cm.calc(model, data, cd)
-        acceleration_error = np.concatenate([cd.constraint_acceleration_error for cd in self.cds]) if m else np.zeros(0)
-        task_acc = [pin.getFrameClassicalAcceleration(model, data, fid, self.LWA) for fid in self.frames]
-        task_acceleration_residual = _max_abs(tf.accelerations(placements, task_v, [task_acc[s] for s in slot]) - xdd)
-        result = SampleKinematics(
-            q=q, v=v, a=a, J=J, iterations=iterations,
-            position_residual=position_residual, velocity_residual=_max_abs(velocity_error),
-            acceleration_residual=_max_abs(acceleration_error), task_position_residual=task_position_residual,
-            task_velocity_residual=task_velocity_residual, task_acceleration_residual=task_acceleration_residual,
-            condition_number=cond,
-        )
-        self._check_floors(result, sample, time_s)
-        return result
 
-    def _check_floors(self, k: SampleKinematics, sample: int, time_s: float) -> None:
-        """Raise :class:`KinematicsError` when a residual of ``k`` is not below its floor.
+@dataclass(frozen=True, eq=False)
+class PathKinematics:
+    """Positions and velocities along a trajectory (:meth:`KinematicsWorkspace.path`).
 
-        ``_factor`` has already accepted the pose (condition number of K within the bound), so a
-        failed floor is not a singular pose: the solve lost accuracy it should have had.
-        """
-        floor_v, floor_a = rate_floors(k.v, k.a)
-        checks = (
-            ("closure position", k.position_residual, POSITION_FLOOR, "m, rad"),
-            ("task position", k.task_position_residual, POSITION_FLOOR, "m, rad"),
-            ("closure velocity |J v|", k.velocity_residual, floor_v, "m/s, rad/s"),
-            ("task velocity", k.task_velocity_residual, floor_v, "m/s, rad/s"),
-            ("closure acceleration |J a + gamma|", k.acceleration_residual, floor_a, "m/s^2, rad/s^2"),
-            ("task acceleration", k.task_acceleration_residual, floor_a, "m/s^2, rad/s^2"),
-        )
-        for what, value, floor, unit in checks:
-            if not value < floor:
-                raise KinematicsError(
-                    sample, time_s,
-                    f"residual floor failed: {what} residual {value:.3e} ({unit}) is not below its floor {floor:.3e} "
-                    f"(max |v| {_max_abs(k.v):.3e}, max |a| {_max_abs(k.a):.3e}), at a well-conditioned pose "
-                    f"(condition number of K {k.condition_number:.3e} <= {self.bound:.0e})",
-                )
+    Attributes:
+        count: samples solved (N unless ``error``); the arrays have N rows, valid up to ``count``.
+        error: the Newton failure at sample ``count``, or None.
+        q, v: configuration and velocity (N, nq), (N, nv) [rad, m; rad/s, m/s].
+        K: ``[J; J_t]`` at each solution (N, m + f, nv).
+        phi: closure and task residuals at each solution (N, m + f) [m, rad].
+        iterations: Newton iterations of each sample (N,).
+        task_rotation: each task's frame rotation in K (N, f, 3, 3), when a task coordinate is an
+            angle (None otherwise).
+    """
+
+    count: int
+    error: WorkspaceError | None
+    q: np.ndarray
+    v: np.ndarray
+    K: np.ndarray
+    phi: np.ndarray
+    iterations: np.ndarray
+    task_rotation: np.ndarray | None
+
+
+# ---- batched stages over the samples (numpy) --------------------------------------------------
+def first_limit_violation(clm: ClosedLoopModel, q: np.ndarray, time_s: np.ndarray) -> WorkspaceError | None:
+    """The :class:`WorkspaceError` of the first sample (rows of ``q``) with a joint beyond a URDF
+    position limit (its first such joint), or None."""
+    if clm.limit_q_indices.size == 0 or q.shape[0] == 0:
+        return None
+    values = q[:, clm.limit_q_indices]
+    low = values < clm.limit_lower - JOINT_LIMIT_TOLERANCE
+    high = values > clm.limit_upper + JOINT_LIMIT_TOLERANCE
+    bad = np.flatnonzero((low | high).any(axis=1))
+    if bad.size == 0:
+        return None
+    sample = int(bad[0])
+    k = int(np.flatnonzero(low[sample] | high[sample])[0])
+    bound = clm.limit_lower[k] if low[sample, k] else clm.limit_upper[k]
+    return WorkspaceError(
+        sample, float(time_s[sample]),
+        f"joint {clm.limit_names[k]!r} at {values[sample, k]:.6g} is beyond its limit {bound:.6g} "
+        f"({'lower' if low[sample, k] else 'upper'}); the trajectory leaves the workspace",
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class Factored:
+    """Singular values of N matrices (N, r) (descending) and, when they are not square, their
+    thin SVD factors U (N, rows, r), Vt (N, r, cols) for least-squares solves."""
+
+    s: np.ndarray
+    U: np.ndarray | None = None
+    Vt: np.ndarray | None = None
+
+    def head(self, count: int) -> Factored:
+        """The first ``count`` matrices' factors."""
+        return Factored(s=self.s[:count], U=None if self.U is None else self.U[:count],
+                        Vt=None if self.Vt is None else self.Vt[:count])
+
+    @property
+    def condition(self) -> np.ndarray:
+        """``s_max / s_min`` per matrix (inf for a singular one)."""
+        smallest = self.s[:, -1]
+        with np.errstate(divide="ignore"):
+            return np.where(smallest > 0.0, self.s[:, 0] / np.where(smallest > 0.0, smallest, 1.0), np.inf)
+
+
+def singular_values(matrices: np.ndarray) -> np.ndarray:
+    """Singular values (N, n), descending, of N square (n, n) matrices.
+
+    From the eigenvalues of the Gram matrices ``M^T M`` (a third cheaper than an SVD for these
+    sizes): their absolute error ~ n eps s_max^2 makes the condition number's relative error
+    ~ n eps kappa^2 / 2, under 1.3e-11 for kappa <= GRAM_CONDITION_LIMIT; matrices past that
+    (or with a non-positive Gram eigenvalue) get the SVD's values, exact to round-off.
+    """
+    if matrices.shape[0] == 0:
+        return np.zeros(matrices.shape[:2])
+    eig = np.linalg.eigvalsh(np.swapaxes(matrices, -1, -2) @ matrices)[:, ::-1]
+    exact = ~(eig[:, -1] > 0.0)
+    exact[~exact] = ~(eig[~exact, 0] <= GRAM_CONDITION_LIMIT**2 * eig[~exact, -1])
+    s = np.sqrt(np.maximum(eig, 0.0))
+    if exact.any():
+        s[exact] = np.linalg.svd(matrices[exact], compute_uv=False)
+    return s
+
+
+def factor(matrices: np.ndarray) -> Factored:
+    """Singular values of each (rows, cols) matrix, and the thin SVD of non-square ones."""
+    if matrices.shape[0] == 0:
+        return Factored(s=np.zeros((0, min(matrices.shape[1:]))))
+    if matrices.shape[1] == matrices.shape[2]:
+        return Factored(s=singular_values(matrices))
+    U, s, Vt = np.linalg.svd(matrices, full_matrices=False)
+    return Factored(s=s, U=U, Vt=Vt)
+
+
+def first_singular_K(cond: np.ndarray, bound: float, time_s: np.ndarray) -> SingularityError | None:
+    """The :class:`SingularityError` of the first sample whose K has a condition number over
+    ``bound`` (per-sample ``cond``), or None."""
+    bad = np.flatnonzero(~(cond <= bound))
+    if bad.size == 0:
+        return None
+    k = int(bad[0])
+    return SingularityError(
+        k, float(time_s[k]),
+        f"singular pose (at the solution): the closure + task Jacobian K has condition number {cond[k]:.3e} "
+        f"> {bound:.0e}; the task coordinates do not determine the mechanism here",
+    )
+
+
+def solve_stack(matrices: np.ndarray, factored: Factored, rhs: np.ndarray) -> np.ndarray:
+    """Least-squares solutions (exact for consistent systems) of ``matrices[k] x = rhs[k]``: LU
+    for square full-rank matrices, the thin SVD otherwise (every matrix is well conditioned:
+    checked before)."""
+    if factored.U is None:
+        return np.linalg.solve(matrices, rhs[..., None])[..., 0]
+    assert factored.Vt is not None
+    return np.einsum("nji,nj->ni", factored.Vt, np.einsum("nji,nj->ni", factored.U, rhs) / factored.s)
+
+
+def first_floor_failure(*, v: np.ndarray, a: np.ndarray, residuals: dict[str, np.ndarray], cond: np.ndarray,
+                        bound: float, time_s: np.ndarray) -> KinematicsError | None:
+    """The :class:`KinematicsError` of the first sample whose residual (``residuals``: the
+    Residuals fields ``closure_position`` ... ``task_acceleration``, (N,) each) is not below its
+    floor (:data:`POSITION_FLOOR`, :func:`rate_floors`), the first failing residual of that
+    sample in the order position, velocity, acceleration; or None. The pose is well conditioned
+    there (``cond`` within ``bound``): a failed floor is lost accuracy, not a singularity."""
+    floor_v, floor_a = rate_floors_batch(v, a)
+    n = v.shape[0]
+    checks = (
+        ("closure position", residuals["closure_position"], np.full(n, POSITION_FLOOR), "m, rad"),
+        ("task position", residuals["task_position"], np.full(n, POSITION_FLOOR), "m, rad"),
+        ("closure velocity |J v|", residuals["closure_velocity"], floor_v, "m/s, rad/s"),
+        ("task velocity", residuals["task_velocity"], floor_v, "m/s, rad/s"),
+        ("closure acceleration |J a + gamma|", residuals["closure_acceleration"], floor_a, "m/s^2, rad/s^2"),
+        ("task acceleration", residuals["task_acceleration"], floor_a, "m/s^2, rad/s^2"),
+    )
+    failing = np.array([~(value < floor) for _, value, floor, _ in checks]).reshape(len(checks), n)
+    bad = np.flatnonzero(failing.any(axis=0))
+    if bad.size == 0:
+        return None
+    k = int(bad[0])
+    what, value, floor, unit = checks[int(np.flatnonzero(failing[:, k])[0])]
+    return KinematicsError(
+        k, float(time_s[k]),
+        f"residual floor failed: {what} residual {value[k]:.3e} ({unit}) is not below its floor {floor[k]:.3e} "
+        f"(max |v| {_max_abs(v[k]):.3e}, max |a| {_max_abs(a[k]):.3e}), at a well-conditioned pose "
+        f"(condition number of K {cond[k]:.3e} <= {bound:.0e})",
+    )
+
 
 __all__ = [
     "CONDITION_NUMBER_BOUND", "NEWTON_TOLERANCE", "NEWTON_MAX_ITERATIONS", "NEWTON_MAX_STEP", "MAX_BISECTIONS", "POSITION_FLOOR", "VELOCITY_FLOOR",
-    "ACCELERATION_FLOOR", "JOINT_LIMIT_TOLERANCE", "SampleKinematics", "KinematicsWorkspace", "rate_floors",
+    "ACCELERATION_FLOOR", "JOINT_LIMIT_TOLERANCE", "PREDICTOR_ORDER", "KinematicsWorkspace", "PathKinematics", "Factored",
+    "rate_floors", "rate_floors_batch", "predictor_weights", "factor", "solve_stack", "first_limit_violation",
+    "first_singular_K", "first_floor_failure", "singular_values",
 ]

@@ -39,7 +39,13 @@ _G_SERIES = (1.0, 1 / 3, 2 / 15, 2 / 35, 8 / 315, 8 / 693, 16 / 3003, 16 / 6435,
 
 
 def _skew(v: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+    """[v]x, shape (..., 3, 3), of vectors v (..., 3)."""
+    v = np.asarray(v, dtype=float)
+    out = np.zeros(v.shape + (3,))
+    out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
+    out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
+    out[..., 2, 0], out[..., 2, 1] = -v[..., 1], v[..., 0]
+    return out
 
 
 #: ``[e_m x]`` for the three base axes: ``Rdot = [e_m x] R`` per unit angular velocity about e_m
@@ -51,18 +57,34 @@ def _vee_antisym(M: np.ndarray) -> np.ndarray:
     return 0.5 * np.stack([M[..., 2, 1] - M[..., 1, 2], M[..., 0, 2] - M[..., 2, 0], M[..., 1, 0] - M[..., 0, 1]], axis=-1)
 
 
-def _g(c: float) -> tuple[float, float, float]:
-    """``g(c) = theta / sin theta`` and its first two derivatives with respect to ``c``."""
+def _g(c: float | np.ndarray) -> tuple:
+    """``g(c) = theta / sin theta`` and its first two derivatives with respect to ``c`` (a
+    number, or an array of them: elementwise)."""
+    if np.ndim(c) == 0:
+        u = 1.0 - c
+        if u < SERIES_LIMIT:
+            g = sum(G * u**n for n, G in enumerate(_G_SERIES))
+            dg = -sum(n * G * u ** (n - 1) for n, G in enumerate(_G_SERIES) if n >= 1)
+            ddg = sum(n * (n - 1) * G * u ** (n - 2) for n, G in enumerate(_G_SERIES) if n >= 2)
+            return g, dg, ddg
+        s2 = 1.0 - c * c
+        g = float(np.arccos(np.clip(c, -1.0, 1.0)) / np.sqrt(s2))
+        dg = (c * g - 1.0) / s2
+        return g, dg, (g + 3.0 * c * dg) / s2
+    c = np.asarray(c, dtype=float)
     u = 1.0 - c
-    if u < SERIES_LIMIT:
-        g = sum(G * u**n for n, G in enumerate(_G_SERIES))
-        dg = -sum(n * G * u ** (n - 1) for n, G in enumerate(_G_SERIES) if n >= 1)
-        ddg = sum(n * (n - 1) * G * u ** (n - 2) for n, G in enumerate(_G_SERIES) if n >= 2)
-        return g, dg, ddg
-    s2 = 1.0 - c * c
-    g = float(np.arccos(np.clip(c, -1.0, 1.0)) / np.sqrt(s2))
-    dg = (c * g - 1.0) / s2
-    return g, dg, (g + 3.0 * c * dg) / s2
+    near = u < SERIES_LIMIT
+    g, dg, ddg = np.empty_like(c), np.empty_like(c), np.empty_like(c)
+    un = u[near]
+    g[near] = sum(G * un**n for n, G in enumerate(_G_SERIES))
+    dg[near] = -sum(n * G * un ** (n - 1) for n, G in enumerate(_G_SERIES) if n >= 1)
+    ddg[near] = sum(n * (n - 1) * G * un ** (n - 2) for n, G in enumerate(_G_SERIES) if n >= 2)
+    cf = c[~near]
+    s2 = 1.0 - cf * cf
+    gf = np.arccos(np.clip(cf, -1.0, 1.0)) / np.sqrt(s2)
+    dgf = (cf * gf - 1.0) / s2
+    g[~near], dg[~near], ddg[~near] = gf, dgf, (gf + 3.0 * cf * dgf) / s2
+    return g, dg, ddg
 
 
 def _atan2_derivatives(y: float, x: float, yd: float, xd: float, ydd: float, xdd: float) -> tuple[float, float]:
@@ -93,8 +115,9 @@ class TaskFunctions:
             self.sign.append(sign)
 
     # ---- one angle and its derivatives -----------------------------------------------------
-    # Rd, Rdd may carry a leading axis (several motions at once); the results then do too.
-    def _euler(self, k: int, R: np.ndarray, Rd: np.ndarray, Rdd: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    # R, Rd, Rdd may carry leading axes (several poses and motions at once; they broadcast);
+    # the results then do too.
+    def _euler(self, k: int, R: np.ndarray, Rd: np.ndarray, Rdd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         t, P, sign = self.tasks[k], self.permutation[k], self.sign[k]
         assert P is not None
         A, Ad, Add = P.T @ R @ P, P.T @ Rd @ P, P.T @ Rdd @ P
@@ -102,57 +125,65 @@ class TaskFunctions:
         index = t.index
         if proper:  # canonical R' = Rx(a0) Ry(a1) Rx(a2)
             if index == 1:
-                value = float(np.arctan2(np.hypot(A[0, 1], A[0, 2]), A[0, 0]))
+                value = np.arctan2(np.hypot(A[..., 0, 1], A[..., 0, 2]), A[..., 0, 0])
                 s = np.sin(value)
                 rate = -Ad[..., 0, 0] / s
                 return value, rate, -(Add[..., 0, 0] + rate * rate * np.cos(value)) / s
             (yi, yj), (xi, xj), xs = (((1, 0), (2, 0), -1.0) if index == 0 else ((0, 1), (0, 2), 1.0))
         else:  # canonical R' = Rx(a0) Ry(a1) Rz(sign a2)
             if index == 1:
-                value = float(np.arctan2(A[0, 2], np.hypot(A[0, 0], A[0, 1])))
+                value = np.arctan2(A[..., 0, 2], np.hypot(A[..., 0, 0], A[..., 0, 1]))
                 c = np.cos(value)
                 rate = Ad[..., 0, 2] / c
                 return value, rate, (Add[..., 0, 2] + rate * rate * np.sin(value)) / c
             (yi, yj), (xi, xj), xs = (((1, 2), (2, 2), 1.0) if index == 0 else ((0, 1), (0, 0), 1.0))
         ys = -1.0 if not proper else 1.0
-        y, yd, ydd = ys * A[yi, yj], ys * Ad[..., yi, yj], ys * Add[..., yi, yj]
-        x, xd, xdd = xs * A[xi, xj], xs * Ad[..., xi, xj], xs * Add[..., xi, xj]
+        y, yd, ydd = ys * A[..., yi, yj], ys * Ad[..., yi, yj], ys * Add[..., yi, yj]
+        x, xd, xdd = xs * A[..., xi, xj], xs * Ad[..., xi, xj], xs * Add[..., xi, xj]
         rate, acc = _atan2_derivatives(y, x, yd, xd, ydd, xdd)
-        value = float(np.arctan2(y, x))
+        value = np.arctan2(y, x)
         if index == 2 and not proper:  # the canonical third angle is sign * a2
             return sign * value, sign * rate, sign * acc
         return value, rate, acc
 
-    def _rotation(self, k: int, R: np.ndarray, Rd: np.ndarray, Rdd: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    def _rotation(self, k: int, R: np.ndarray, Rd: np.ndarray, Rdd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Rate and acceleration of rotation coordinate k (its value is ``axis . log3(R)``)."""
         axis = self.tasks[k].axis_K
-        c = 0.5 * (np.trace(R) - 1.0)
+        c = 0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0)
         cd, cdd = 0.5 * np.trace(Rd, axis1=-2, axis2=-1)[..., None], 0.5 * np.trace(Rdd, axis1=-2, axis2=-1)[..., None]
         w, wd, wdd = _vee_antisym(R), _vee_antisym(Rd), _vee_antisym(Rdd)
         g, dg, ddg = _g(c)
+        if np.ndim(c):
+            g, dg, ddg = g[..., None], dg[..., None], ddg[..., None]
         phid = dg * cd * w + g * wd
         phidd = ddg * cd * cd * w + dg * cdd * w + 2.0 * dg * cd * wd + g * wdd
-        return float(axis @ pin.log3(R)), phid @ axis, phidd @ axis
+        return phid @ axis, phidd @ axis
+
+    def _derivatives(self, k: int, R: np.ndarray, Rd: np.ndarray, Rdd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Rate and acceleration of angle k along ``Rd``, ``Rdd``."""
+        if self.tasks[k].kind == "rotation":
+            return self._rotation(k, R, Rd, Rdd)
+        return self._euler(k, R, Rd, Rdd)[1:]
 
     def _value(self, k: int, R: np.ndarray) -> float:
         t = self.tasks[k]
         if t.kind == "rotation":
             return float(t.axis_K @ pin.log3(R))
         zero = np.zeros((3, 3))
-        return self._euler(k, R, zero, zero)[0]
+        return float(self._euler(k, R, zero, zero)[0])
 
-    def _angle(self, k: int, R: np.ndarray, omega: np.ndarray, omegadot: np.ndarray) -> tuple[float, float, float]:
-        """Value, rate and acceleration of angle k along ``Rdot = [omega x] R``, ``Rddot =
-        ([omegadot x] + [omega x]^2) R``."""
+    def _angle(self, k: int, R: np.ndarray, omega: np.ndarray, omegadot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Rate and acceleration of angle k along ``Rdot = [omega x] R``, ``Rddot = ([omegadot x]
+        + [omega x]^2) R``; ``R`` (..., 3, 3), ``omega`` and ``omegadot`` (..., 3)."""
         W = _skew(omega)
         Rd = W @ R
         Rdd = (_skew(omegadot) + W @ W) @ R
-        value, rate, acc = (self._rotation if self.tasks[k].kind == "rotation" else self._euler)(k, R, Rd, Rdd)
-        return value, float(rate), float(acc)
+        return self._derivatives(k, R, Rd, Rdd)
 
     def _gradient(self, k: int, R: np.ndarray) -> np.ndarray:
         """d(rate)/d(omega) (3,) of angle k: its rate for unit angular velocities about x, y, z."""
         Rd = _BASIS_SKEW @ R
-        return (self._rotation if self.tasks[k].kind == "rotation" else self._euler)(k, R, Rd, np.zeros_like(Rd))[1]
+        return self._derivatives(k, R, Rd, np.zeros_like(Rd))[0]
 
     # ---- the coordinates -------------------------------------------------------------------
     def values(self, placements: Sequence[pin.SE3]) -> np.ndarray:
@@ -182,7 +213,7 @@ class TaskFunctions:
         """Task rates (f,) [m/s, rad/s] from each frame's ``LOCAL_WORLD_ALIGNED`` velocity."""
         zero = np.zeros(3)
         return np.array([
-            t.axis_K @ V.linear if t.kind == "position" else self._angle(k, M.rotation, V.angular, zero)[1]
+            t.axis_K @ V.linear if t.kind == "position" else float(self._angle(k, M.rotation, V.angular, zero)[0])
             for k, (t, M, V) in enumerate(zip(self.tasks, placements, velocities))
         ])
 
@@ -191,33 +222,80 @@ class TaskFunctions:
         """Task accelerations (f,) [m/s^2, rad/s^2] from each frame's velocity and classical
         acceleration (``LOCAL_WORLD_ALIGNED``); with the tree acceleration zero it is the drift."""
         return np.array([
-            t.axis_K @ A.linear if t.kind == "position" else self._angle(k, M.rotation, V.angular, A.angular)[2]
+            t.axis_K @ A.linear if t.kind == "position" else float(self._angle(k, M.rotation, V.angular, A.angular)[1])
             for k, (t, M, V, A) in enumerate(zip(self.tasks, placements, velocities, classical))
         ])
+
+    def rates_and_drifts(self, rotation: np.ndarray | None, velocity: np.ndarray,
+                         classical: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Task rates (N, f) [m/s, rad/s] and task accelerations (N, f) [m/s^2, rad/s^2] of N
+        samples at once (:meth:`rates` and :meth:`accelerations`, batched).
+
+        ``rotation``: each task's frame rotation (N, f, 3, 3) in K (None when every coordinate
+        is a position); ``velocity``, ``classical``: each task's frame velocity and classical
+        acceleration (N, f, 6) ``LOCAL_WORLD_ALIGNED`` (linear; angular). With the tree
+        acceleration zero the accelerations are the task drift.
+        """
+        count = velocity.shape[0]
+        rates, accelerations = np.empty((count, len(self.tasks))), np.empty((count, len(self.tasks)))
+        for k, t in enumerate(self.tasks):
+            if t.kind == "position":
+                rates[:, k] = velocity[:, k, :3] @ t.axis_K
+                accelerations[:, k] = classical[:, k, :3] @ t.axis_K
+            else:
+                assert rotation is not None
+                rates[:, k], accelerations[:, k] = self._angle(k, rotation[:, k], velocity[:, k, 3:], classical[:, k, 3:])
+        return rates, accelerations
 
     def check_pose(self, placements: Sequence[pin.SE3], sample: int, time_s: float) -> None:
         """Raise :class:`~pkm_dyn.errors.SingularityError` when an Euler coordinate is within
         ``EULER_SINGULARITY_MARGIN`` of its sequence's singularity or a rotation coordinate's
         angle exceeds ``ROTATION_MAX_ANGLE_RAD``."""
-        for k, (t, M) in enumerate(zip(self.tasks, placements)):
+        rotation = np.array([M.rotation for M in placements]).reshape(1, -1, 3, 3)
+        error = self.first_singular_pose(rotation, np.array([time_s]), first_sample=sample)
+        if error is not None:
+            raise error
+
+    def first_singular_pose(self, rotation: np.ndarray, time_s: np.ndarray, *,
+                            first_sample: int = 0) -> SingularityError | None:
+        """The :class:`~pkm_dyn.errors.SingularityError` of the first of N poses (each task's
+        frame rotation, (N, f, 3, 3)) where an Euler coordinate is within
+        ``EULER_SINGULARITY_MARGIN`` of its sequence's singularity or a rotation coordinate's
+        angle exceeds ``ROTATION_MAX_ANGLE_RAD`` (the first such coordinate of that pose), or
+        None. ``first_sample``: the trajectory index of pose 0."""
+        checks: list[tuple[np.ndarray, int, np.ndarray]] = []  # (failing, coordinate, measure)
+        for k, t in enumerate(self.tasks):
             if t.kind == "rotation":
-                angle = float(np.linalg.norm(pin.log3(M.rotation)))
-                if not angle <= ROTATION_MAX_ANGLE_RAD:
-                    raise SingularityError(
-                        sample, time_s,
-                        f"task coordinate {t.name!r}: the rotation vector nears its jump at pi (rotation angle |phi| [rad] "
-                        f"{angle:.4f} > {ROTATION_MAX_ANGLE_RAD:g}); the task coordinates do not determine the pose here")
+                R = rotation[:, k]
+                # |log3(R)| = atan2(|vee(R - R^T)| / 2, (tr R - 1) / 2), accurate up to pi
+                angle = np.arctan2(np.linalg.norm(_vee_antisym(R), axis=-1), 0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0))
+                checks.append((~(angle <= ROTATION_MAX_ANGLE_RAD), k, angle))
             elif t.kind == "euler":
-                A = self.permutation[k].T @ M.rotation @ self.permutation[k]
+                A = self.permutation[k].T @ rotation[:, k] @ self.permutation[k]
                 proper = t.sequence in PROPER_EULER_SEQUENCES
                 # |cos a1| (Tait-Bryan) or |sin a1| (proper Euler): the determinant of the rate map
-                measure = float(np.hypot(A[0, 0], A[0, 1]) if not proper else np.hypot(A[0, 1], A[0, 2]))
-                if not measure >= EULER_SINGULARITY_MARGIN:
-                    what = "|sin|" if proper else "|cos|"
-                    raise SingularityError(
-                        sample, time_s,
-                        f"task coordinate {t.name!r}: {t.sequence} angles are at gimbal lock ({what} of the middle angle "
-                        f"{measure:.3e} < {EULER_SINGULARITY_MARGIN:g}); the task coordinates do not determine the pose here")
+                measure = np.hypot(A[:, 0, 0], A[:, 0, 1]) if not proper else np.hypot(A[:, 0, 1], A[:, 0, 2])
+                checks.append((~(measure >= EULER_SINGULARITY_MARGIN), k, measure))
+        if not checks:
+            return None
+        failing = np.array([c[0] for c in checks])  # (coordinates, N)
+        bad = np.flatnonzero(failing.any(axis=0))
+        if bad.size == 0:
+            return None
+        j = int(bad[0])
+        _, k, measure = checks[int(np.flatnonzero(failing[:, j])[0])]
+        t, value = self.tasks[k], float(measure[j])
+        sample, time_j = first_sample + j, float(time_s[j])
+        if t.kind == "rotation":
+            return SingularityError(
+                sample, time_j,
+                f"task coordinate {t.name!r}: the rotation vector nears its jump at pi (rotation angle |phi| [rad] "
+                f"{value:.4f} > {ROTATION_MAX_ANGLE_RAD:g}); the task coordinates do not determine the pose here")
+        what = "|sin|" if t.sequence in PROPER_EULER_SEQUENCES else "|cos|"
+        return SingularityError(
+            sample, time_j,
+            f"task coordinate {t.name!r}: {t.sequence} angles are at gimbal lock ({what} of the middle angle "
+            f"{value:.3e} < {EULER_SINGULARITY_MARGIN:g}); the task coordinates do not determine the pose here")
 
 
 __all__ = ["TaskFunctions", "SERIES_LIMIT"]
