@@ -335,7 +335,7 @@ def _condition(s: np.ndarray, rank: int) -> np.ndarray:
 
 
 def _row_max_abs(values: np.ndarray) -> np.ndarray:
-    flat = np.abs(values.reshape(values.shape[0], -1))
+    flat = np.abs(values.reshape(values.shape[0], int(np.prod(values.shape[1:]))))
     return flat.max(axis=1) if flat.shape[1] else np.zeros(values.shape[0])
 
 

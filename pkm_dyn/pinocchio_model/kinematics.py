@@ -112,7 +112,7 @@ def _max_abs(values: np.ndarray) -> float:
 
 def _row_max_abs(values: np.ndarray) -> np.ndarray:
     """max |row| per sample of (N, ...) values (0 for empty rows)."""
-    flat = np.abs(values.reshape(values.shape[0], -1))
+    flat = np.abs(values.reshape(values.shape[0], int(np.prod(values.shape[1:]))))
     return flat.max(axis=1) if flat.shape[1] else np.zeros(values.shape[0])
 
 
@@ -156,15 +156,20 @@ def predictor_weights(time_s: np.ndarray, order: int = PREDICTOR_ORDER) -> np.nd
     t = np.asarray(time_s, dtype=float)
     n = t.shape[0]
     W = np.zeros((n, order))
+    steps = np.diff(t)
+    uniform = n > 1 and bool(np.all(np.abs(steps - steps[0]) <= 1e-12 * steps[0]))
     for h in range(1, order + 1):
         ks = np.arange(h, n) if h == order else np.arange(h, min(h + 1, n))
         if ks.size == 0:
             continue
         dt = t[ks] - t[ks - 1]
-        s = (t[ks[:, None] - np.arange(1, h + 1)[None, :]] - t[ks - 1][:, None]) / dt[:, None]  # (len, h)
+        if uniform:  # the same nodes at every sample: s_j = 1 - j
+            s = np.broadcast_to(1.0 - np.arange(1, h + 1, dtype=float), (1, h))
+        else:
+            s = (t[ks[:, None] - np.arange(1, h + 1)[None, :]] - t[ks - 1][:, None]) / dt[:, None]  # (len, h)
         vander = s[:, None, :] ** np.arange(h)[None, :, None]  # [p, j] = s_j^p
         moments = 1.0 / np.arange(1, h + 1)
-        w = np.linalg.solve(vander, np.broadcast_to(moments, (ks.size, h))[..., None])[..., 0]
+        w = np.linalg.solve(vander, np.broadcast_to(moments, (s.shape[0], h))[..., None])[..., 0]
         wild = ~(np.abs(w).sum(axis=1) <= PREDICTOR_WEIGHT_LIMIT)
         w[wild] = 0.0
         w[wild, 0] = 1.0
@@ -205,6 +210,7 @@ class KinematicsWorkspace:
         self.rhs = np.zeros(self.m + self.f)
         self.square = self.m + self.f == self.nv
         self.LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        self._evaluate = self._evaluator()
 
     # ---- positions -------------------------------------------------------------------------
     def _task_placements(self) -> list[pin.SE3]:
@@ -230,24 +236,51 @@ class KinematicsWorkspace:
         ``K = [J; J_t]`` (``computeJointJacobians``, the closures' ``calc``,
         ``getConstraintsJacobian``, the task frames' ``LOCAL_WORLD_ALIGNED`` Jacobians), kept in
         :attr:`phi` and :attr:`K`. Returns max |phi|."""
+        return self._evaluate(q, x)
+
+    def _evaluator(self) -> Callable[[np.ndarray, np.ndarray], float]:
+        """:meth:`evaluate` with everything it reads bound once (it runs once or twice a sample)."""
         model, data, m, phi, K = self.model, self.data, self.m, self.phi, self.K
-        pin.computeJointJacobians(model, data, q)
-        for cm, cd, rows in self.closure_slots:
-            cm.calc(model, data, cd)
-            phi[rows] = cd.constraint_position_error
-        if m:
-            K[:m] = pin.getConstraintsJacobian(model, data, self.clm.constraint_models, self.cdatas)
-        if not self.angles:  # positions axis_K . p_frame: one placement and one Jacobian per frame
-            task_phi, task_K = phi[m:], K[m:]
-            for fid, rows, axes in self.position_frames:
-                task_phi[rows] = axes @ pin.updateFramePlacement(model, data, fid).translation - x[rows]
-                task_K[rows] = axes @ pin.getFrameJacobian(model, data, fid, self.LWA)[:3]
-        else:
-            placements = self._task_placements()
-            phi[m:] = self.task_functions.residuals(placements, x)
-            jac = [pin.getFrameJacobian(model, data, fid, self.LWA) for fid in self.frames]
-            K[m:] = self.task_functions.jacobian_rows(placements, [jac[s] for s in self.task_frame_slot])
-        return float(np.abs(phi).max())
+        cmodels, cdatas, slots, LWA = self.clm.constraint_models, self.cdatas, tuple(self.closure_slots), self.LWA
+        joint_jacobians, constraints_jacobian = pin.computeJointJacobians, pin.getConstraintsJacobian
+        placement, frame_jacobian = pin.updateFramePlacement, pin.getFrameJacobian
+        J, task_phi, task_K, magnitude = K[:m], phi[m:], K[m:], np.empty_like(phi)
+        # Cartesian coordinates (axes e_x, e_y, e_z in order, as rows of K): no product with the axes
+        frames = tuple((fid, rows, None if axes.shape == (3, 3) and np.array_equal(axes, np.eye(3)) else axes)
+                       for fid, rows, axes in self.position_frames)
+        functions, task_placements, slot = self.task_functions, self._task_placements, self.task_frame_slot
+        frame_ids = self.frames
+
+        def positions(q: np.ndarray, x: np.ndarray) -> float:
+            joint_jacobians(model, data, q)
+            for cm, cd, rows in slots:
+                cm.calc(model, data, cd)
+                phi[rows] = cd.constraint_position_error
+            if m:
+                J[:] = constraints_jacobian(model, data, cmodels, cdatas)
+            for fid, rows, axes in frames:  # positions axis_K . p_frame: one placement and Jacobian per frame
+                if axes is None:
+                    task_phi[rows] = placement(model, data, fid).translation - x[rows]
+                    task_K[rows] = frame_jacobian(model, data, fid, LWA)[:3]
+                else:
+                    task_phi[rows] = axes @ placement(model, data, fid).translation - x[rows]
+                    task_K[rows] = axes @ frame_jacobian(model, data, fid, LWA)[:3]
+            return float(np.abs(phi, out=magnitude).max())
+
+        def angles(q: np.ndarray, x: np.ndarray) -> float:
+            joint_jacobians(model, data, q)
+            for cm, cd, rows in slots:
+                cm.calc(model, data, cd)
+                phi[rows] = cd.constraint_position_error
+            if m:
+                J[:] = constraints_jacobian(model, data, cmodels, cdatas)
+            placements = task_placements()
+            task_phi[:] = functions.residuals(placements, x)
+            jacobians = [frame_jacobian(model, data, fid, LWA) for fid in frame_ids]
+            task_K[:] = functions.jacobian_rows(placements, [jacobians[s] for s in slot])
+            return float(np.abs(phi, out=magnitude).max())
+
+        return angles if self.angles else positions
 
     def _step(self) -> np.ndarray:
         """The least-squares Newton step ``K^+ phi`` at the last :meth:`evaluate`, singular
@@ -274,13 +307,14 @@ class KinematicsWorkspace:
             return self._task_positions()
         return near + self._task_residuals(near)
 
-    def _newton(self, q: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, int, float]:
+    def _newton(self, q: np.ndarray, x: np.ndarray, evaluated: float | None = None) -> tuple[np.ndarray, int, float]:
         """Damped Newton on closure and task residuals from ``q``. Returns (q, iterations,
         residual); converged when residual < NEWTON_TOLERANCE, which leaves ``data`` at the
-        solution (``computeJointJacobians`` + ``calc`` done, :attr:`phi` and :attr:`K` filled)."""
+        solution (``computeJointJacobians`` + ``calc`` done, :attr:`phi` and :attr:`K` filled).
+        ``evaluated``: the residual when :meth:`evaluate` was just called at ``q`` with ``x``."""
         residual = np.inf
         for iteration in range(NEWTON_MAX_ITERATIONS + 1):
-            residual = self.evaluate(q, x)
+            residual = self._evaluate(q, x) if evaluated is None or iteration else evaluated
             if residual < NEWTON_TOLERANCE or not residual < NEWTON_DIVERGENCE or iteration == NEWTON_MAX_ITERATIONS:
                 return q, iteration, residual
             step = self._step()
@@ -298,7 +332,7 @@ class KinematicsWorkspace:
         return pin.integrate(self.model, q, Vt[keep].T @ ((U[:, keep].T @ rhs) / s[keep]))
 
     def solve_positions(self, q_guess: np.ndarray, x: np.ndarray, sample: int, time_s: float, *,
-                        q_from: np.ndarray, x_from: np.ndarray) -> tuple[np.ndarray, int]:
+                        q_from: np.ndarray, x_from: np.ndarray, evaluated: float | None = None) -> tuple[np.ndarray, int]:
         """Closed-loop configuration at task coordinates ``x`` [m], on the branch of ``q_from``.
 
         Newton starts at ``q_guess`` and is accepted when it converges within QUICK_ITERATIONS
@@ -307,8 +341,9 @@ class KinematicsWorkspace:
         ... 2**MAX_BISECTIONS equal steps with tangent predictions (continuation), so that a
         coarse sampling neither fails nor jumps to another assembly branch. Leaves ``data`` at
         the solution (``computeJointJacobians`` + ``calc`` done, :attr:`phi` and :attr:`K` filled).
+        ``evaluated``: the residual when :meth:`evaluate` was just called at ``q_guess`` with ``x``.
         """
-        q, iterations, residual = self._newton(q_guess, x)
+        q, iterations, residual = self._newton(q_guess, x, evaluated)
         if residual < NEWTON_TOLERANCE and iterations <= QUICK_ITERATIONS:
             return q, iterations
         total = iterations
@@ -367,7 +402,7 @@ class KinematicsWorkspace:
         iterations = np.zeros(n, dtype=int)
         W = predictor_weights(t, order)
         step = max(1, n // 50)
-        model = self.model
+        model, evaluate, velocity, integrate = self.model, self._evaluate, self.velocity, pin.integrate
         q_from, x_from, guess = q_start, x_start, q_start
         error: WorkspaceError | None = None
         count = n
@@ -375,22 +410,27 @@ class KinematicsWorkspace:
         clock = time.perf_counter
         for k in range(n):
             start = clock()
+            x_k = x[k]
             if k:
                 q_from, x_from = Q[k - 1], x[k - 1]
-                guess = pin.integrate(model, q_from, W[k] @ V_padded[k:k + order])
-            try:
-                q, iterations[k] = self.solve_positions(guess, x[k], k, float(t[k]), q_from=q_from, x_from=x_from)
-            except WorkspaceError as err:
-                error, count = err, k
-                break
-            Q[k], K[k], phi[k] = q, self.K, self.phi
+                guess = integrate(model, q_from, W[k] @ V_padded[k:k + order])
+            residual = evaluate(guess, x_k)
+            if residual < NEWTON_TOLERANCE:  # the prediction is the solution (the usual case at fine sampling)
+                Q[k] = guess
+            else:
+                try:
+                    Q[k], iterations[k] = self.solve_positions(guess, x_k, k, float(t[k]), q_from=q_from, x_from=x_from,
+                                                               evaluated=residual)
+                except WorkspaceError as err:
+                    error, count = err, k
+                    break
+            K[k], phi[k] = self.K, self.phi
             if rotation is not None:
                 rotation[k] = self.task_rotations()
             middle = clock()
-            V[k] = self.velocity(xd[k])
-            end = clock()
+            V[k] = velocity(xd[k])
             t_positions += middle - start
-            t_velocities += end - middle
+            t_velocities += clock() - middle
             if (k + 1) % step == 0:
                 report((k + 1) / n)
         seconds["positions"] = seconds.get("positions", 0.0) + t_positions
@@ -409,17 +449,19 @@ class KinematicsWorkspace:
         Jv, gamma = np.empty((n, self.m)), np.empty((n, self.m))
         frame_v, frame_a = np.empty((n, len(self.frames), 6)), np.empty((n, len(self.frames), 6))
         zero = np.zeros(self.nv)
-        slots, frames = self.closure_slots, tuple(enumerate(self.frames))
+        slots, frames = tuple(self.closure_slots), tuple(enumerate(self.frames))
+        kinematics, velocity, classical = pin.forwardKinematics, pin.getFrameVelocity, pin.getFrameClassicalAcceleration
         step = max(1, n // 25)
         for k in range(n):
-            pin.forwardKinematics(model, data, q[k], v[k], zero)
+            kinematics(model, data, q[k], v[k], zero)
+            Jv_k, gamma_k, frame_v_k, frame_a_k = Jv[k], gamma[k], frame_v[k], frame_a[k]
             for cm, cd, rows in slots:
                 cm.calc(model, data, cd)
-                Jv[k, rows] = cd.constraint_velocity_error
-                gamma[k, rows] = cd.constraint_acceleration_error
+                Jv_k[rows] = cd.constraint_velocity_error
+                gamma_k[rows] = cd.constraint_acceleration_error
             for slot, fid in frames:
-                frame_v[k, slot] = pin.getFrameVelocity(model, data, fid, LWA).vector
-                frame_a[k, slot] = pin.getFrameClassicalAcceleration(model, data, fid, LWA).vector
+                frame_v_k[slot] = velocity(model, data, fid, LWA).vector
+                frame_a_k[slot] = classical(model, data, fid, LWA).vector
             if (k + 1) % step == 0:
                 report((k + 1) / n)
         return Jv, gamma, frame_v, frame_a

@@ -77,6 +77,11 @@ class _FirstFailure:
         if error is not None and error.sample < self.count:
             self.count, self.error = error.sample, error
 
+    def raise_if_none_left(self) -> None:
+        """Raise the error when it is at sample 0 (no sample is left to check before it)."""
+        if self.error is not None and self.count == 0:
+            raise self.error
+
 
 def _progress(progress: Progress | None, n: int) -> Callable[[str], Callable[[float], None]]:
     """``stage(name)(fraction)`` reports (done, n) within the stage's share of the bar."""
@@ -119,7 +124,7 @@ def solve_model(
 
 
 def _row_max_abs(values: np.ndarray) -> np.ndarray:
-    flat = np.abs(values.reshape(values.shape[0], -1))
+    flat = np.abs(values.reshape(values.shape[0], int(np.prod(values.shape[1:]))))
     return flat.max(axis=1) if flat.shape[1] else np.zeros(values.shape[0])
 
 
@@ -138,6 +143,8 @@ def _first_non_finite_forces(clm: ClosedLoopModel, forces, time_s: np.ndarray) -
 
 
 def _finite_error(values: np.ndarray, time_s: np.ndarray, what: str) -> NonFiniteError | None:
+    if values.shape[0] == 0:
+        return None
     try:
         require_finite(values, time_s, what)
     except NonFiniteError as error:
@@ -180,6 +187,7 @@ def _solve_model(
     if path.task_rotation is not None:
         first.offer(kin.task_functions.first_singular_pose(path.task_rotation[:first.count], t))
     seconds["positions"] += clock() - start
+    first.raise_if_none_left()
 
     # 2. accelerations and the kinematic residuals
     start = clock()
@@ -188,6 +196,7 @@ def _solve_model(
     factored = factor(K)
     cond_K = factored.condition
     first.offer(first_singular_K(cond_K, bound, t))
+    first.raise_if_none_left()
     count = first.count
     K, factored, cond_K = K[:count], factored.head(count), cond_K[:count]
     Q, V = path.q[:count], path.v[:count]
@@ -209,6 +218,7 @@ def _solve_model(
     first.offer(first_floor_failure(v=V, a=Acc, residuals=res, cond=cond_K, bound=bound, time_s=t))
     count = first.count
     seconds["kinematics"] += clock() - start
+    first.raise_if_none_left()
 
     # 3. inverse dynamics and joint reactions
     start = clock()
@@ -219,6 +229,7 @@ def _solve_model(
     dynamics = Dynamics(clm, condition_number_bound=bound)
     forces, error = dynamics.solve(loads, J[:count], t, process_samples)
     first.offer(error)
+    first.raise_if_none_left()
     first.offer(_finite_error(V[:count], t, "the tree velocity v"))
     first.offer(_finite_error(Acc[:count], t, "the tree acceleration a"))
     first.offer(_first_non_finite_forces(clm, forces, t))
