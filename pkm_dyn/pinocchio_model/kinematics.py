@@ -91,9 +91,10 @@ JOINT_LIMIT_TOLERANCE = 1e-9
 #: velocities from the previous solutions), an error of O(dt^(ORDER+1)): with 10,000 samples of
 #: a 2 s path, ~1e-16, inside the Newton tolerance, so most samples need no Newton step at all.
 PREDICTOR_ORDER = 4
-#: Sum of |weights| / dt above which the predictor falls back to first order at that sample
-#: (uniform steps give 6.7 at order 4; very uneven steps give wild extrapolation instead) [-].
-PREDICTOR_WEIGHT_LIMIT = 8.0
+#: Sum of |weights| / dt above which the predictor drops to a lower order at that sample
+#: (uniform steps give 6.7 at order 4, a step 1.6 times the previous ones about 12; very uneven
+#: steps would extrapolate wildly: Newton, or its continuation, then does the work) [-].
+PREDICTOR_WEIGHT_LIMIT = 20.0
 #: A least-squares Newton step comes from an LU factorization of a square K when LAPACK's
 #: estimate of its 1-norm condition number times this factor stays below the condition bound:
 #: the 2-norm condition number is at most nv times the 1-norm one (<= 21 here), and the estimate
@@ -148,10 +149,12 @@ def predictor_weights(time_s: np.ndarray, order: int = PREDICTOR_ORDER) -> np.nd
     r"""Weights W (N, order) of the Adams-Bashforth predictor: the guess at sample k >= 1 is
     ``integrate(q_{k-1}, sum_j W[k, j] v_{k-order+j})`` (entries for samples before 0 are zero).
 
-    The order is ``min(k, order)``: ``w = dt_k * w~`` with ``sum_j w~_j s_j^p = 1 / (p + 1)``
-    (p = 0 .. order - 1), ``s_j = (t_{k-j} - t_{k-1}) / dt_k``, ``dt_k = t_k - t_{k-1}``: the
-    integral from t_{k-1} to t_k of the polynomial through those velocities. Uniform steps give
-    the classical coefficients (order 4: 55, -59, 37, -9 over 24).
+    At order h: ``w = dt_k * w~`` with ``sum_j w~_j s_j^p = 1 / (p + 1)`` (p = 0 .. h - 1),
+    ``s_j = (t_{k-j} - t_{k-1}) / dt_k``, ``dt_k = t_k - t_{k-1}``: the integral from t_{k-1} to t_k
+    of the polynomial through the last h velocities. Each sample takes the highest order up to
+    ``min(k, order)`` whose weights stay tame (``sum |w~| <= PREDICTOR_WEIGHT_LIMIT``: very uneven
+    steps make high orders extrapolate wildly). Uniform steps give the classical coefficients
+    (order 4: 55, -59, 37, -9 over 24).
     """
     t = np.asarray(time_s, dtype=float)
     n = t.shape[0]
@@ -159,9 +162,9 @@ def predictor_weights(time_s: np.ndarray, order: int = PREDICTOR_ORDER) -> np.nd
     steps = np.diff(t)
     uniform = n > 1 and bool(np.all(np.abs(steps - steps[0]) <= 1e-12 * steps[0]))
     for h in range(1, order + 1):
-        ks = np.arange(h, n) if h == order else np.arange(h, min(h + 1, n))
+        ks = np.arange(h, n)
         if ks.size == 0:
-            continue
+            break
         dt = t[ks] - t[ks - 1]
         if uniform:  # the same nodes at every sample: s_j = 1 - j
             s = np.broadcast_to(1.0 - np.arange(1, h + 1, dtype=float), (1, h))
@@ -170,10 +173,10 @@ def predictor_weights(time_s: np.ndarray, order: int = PREDICTOR_ORDER) -> np.nd
         vander = s[:, None, :] ** np.arange(h)[None, :, None]  # [p, j] = s_j^p
         moments = 1.0 / np.arange(1, h + 1)
         w = np.linalg.solve(vander, np.broadcast_to(moments, (s.shape[0], h))[..., None])[..., 0]
-        wild = ~(np.abs(w).sum(axis=1) <= PREDICTOR_WEIGHT_LIMIT)
-        w[wild] = 0.0
-        w[wild, 0] = 1.0
-        W[ks[:, None], order - np.arange(1, h + 1)[None, :]] = dt[:, None] * w
+        tame = np.broadcast_to(np.abs(w).sum(axis=1) <= PREDICTOR_WEIGHT_LIMIT, ks.shape)
+        rows = ks[tame]
+        W[rows] = 0.0
+        W[rows[:, None], order - np.arange(1, h + 1)[None, :]] = dt[tame][:, None] * np.broadcast_to(w, (ks.size, h))[tame]
     return W
 
 
