@@ -217,3 +217,25 @@ def test_within_a_sample_the_checks_keep_their_order(monkeypatch: pytest.MonkeyP
     with pytest.raises(SingularityError, match=r"\[S J\^T\]") as actuation:
         solve(d, samples, condition_number_bound=10.0)
     assert actuation.value.sample == 0
+
+
+def test_the_first_failure_keeps_the_earliest_sample_and_at_equal_samples_the_first_check() -> None:
+    """The bookkeeping behind the order: checks offered in a sample's order; a later check at
+    the same sample does not replace an earlier one, any check at an earlier sample does."""
+    from pkm_dyn.pinocchio_model.solver import _FirstFailure
+
+    first = _FirstFailure(10, None)
+    first.offer(None)
+    assert first.count == 10 and first.error is None
+    limit = WorkspaceError(5, 0.5, "limit")
+    first.offer(limit)
+    first.offer(SingularityError(5, 0.5, "later check, same sample"))
+    first.offer(SingularityError(7, 0.7, "later sample"))
+    assert first.error is limit and first.count == 5
+    first.raise_if_none_left()  # samples 0-4 are still to be checked
+    earlier = KinematicsError(2, 0.2, "earlier sample")
+    first.offer(earlier)
+    assert first.error is earlier and first.count == 2
+    first.offer(KinematicsError(0, 0.0, "first sample"))
+    with pytest.raises(KinematicsError, match="first sample"):
+        first.raise_if_none_left()
