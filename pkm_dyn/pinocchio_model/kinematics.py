@@ -1,4 +1,4 @@
-r"""Closed-loop kinematics of one trajectory sample on the Pinocchio model.
+r"""Closed-loop kinematics along a trajectory on the Pinocchio model.
 
 Unknowns: the tree configuration q (velocity v, acceleration a). Equations, stacked as the
 kinematic matrix ``K = [J; J_t]`` ((m + f) x nv):
@@ -6,11 +6,18 @@ kinematic matrix ``K = [J; J_t]`` ((m + f) x nv):
 * positions: the closure errors ``c(q) = 0`` (m rows) and the task residuals
   ``value(q) - x = 0`` (f rows; a position ``axis_K . p_frame`` [m] or an angle of the frame
   [rad], :mod:`.task`), solved by Newton with least-squares steps
-  ``dq = -K^+ (c; t - x)``, ``q <- integrate(q, dq)``;
-* velocities: ``J v = 0`` and ``J_t v = xdot``;
+  ``dq = -K^+ (c; t - x)``, ``q <- integrate(q, dq)``, warm-started from an Adams-Bashforth
+  prediction off the previous samples (:func:`predictor_weights`);
+* velocities: ``J v = 0`` and ``J_t v = xdot``, per sample with K at its solution (the
+  velocities feed the next sample's prediction);
 * accelerations: ``J a + gamma = 0`` and ``J_t a + drift_t = xddot``, with ``gamma`` and the task
   drift (the task accelerations at ``a = 0``, from the frames' classical accelerations) from
-  ``forwardKinematics(q, v, 0)``.
+  ``forwardKinematics(q, v, 0)`` per sample (:meth:`KinematicsWorkspace.drifts`), then solved
+  for all samples at once (:func:`solve_stack`).
+
+The passes over the samples make only Pinocchio calls and small LAPACK solves; the checks run
+on all samples at once afterwards (:func:`first_limit_violation`, :func:`first_singular_K`,
+:func:`first_floor_failure`), each returning the error of the first sample that fails it.
 
 With redundant closure rows (the shared-frame TriMule) K has more rows than columns but full
 column rank; the systems are consistent and the least-squares solution is exact. K losing
@@ -22,7 +29,9 @@ Units: q and v per joint type [rad, m], [rad/s, m/s]; residuals in the units of 
 Every sample's residuals are checked against floors (:data:`POSITION_FLOOR`,
 :data:`VELOCITY_FLOOR`, :data:`ACCELERATION_FLOOR`); the rate floors scale with the motion (see
 :func:`rate_floors`). A failed floor at a pose that passed the conditioning check raises
-:class:`~pkm_dyn.errors.KinematicsError` ("residual floor failed"), not a singularity.
+:class:`~pkm_dyn.errors.KinematicsError` ("residual floor failed"), not a singularity. The
+closure acceleration residual is ``J a + gamma`` from the stored J and gamma: the sum that
+Pinocchio's ``constraint_acceleration_error`` forms at ``forwardKinematics(q, v, a)``.
 """
 from __future__ import annotations
 
@@ -55,8 +64,8 @@ CONDITION_NUMBER_BOUND = 1e8
 #: Newton stopping tolerance on max |closure and task residual| [m, rad]: ten times below the
 #: closure position floor and well above the round-off of coordinates of order 1 m (~1e-16).
 NEWTON_TOLERANCE = 1e-13
-#: Newton iterations before giving up. Warm-started by a second-order prediction from the
-#: previous sample, Newton converges quadratically in 1-3 iterations inside the workspace.
+#: Newton iterations before giving up. Warm-started by the Adams-Bashforth prediction from the
+#: previous samples, Newton converges quadratically in 0-3 iterations inside the workspace.
 NEWTON_MAX_ITERATIONS = 30
 #: Largest Newton step on any coordinate [rad, m]: a trust region that keeps Newton on the
 #: assembly branch it starts on (a full step from a poor guess can land on another branch, or
@@ -88,8 +97,9 @@ JOINT_LIMIT_TOLERANCE = 1e-9
 
 #: Adams-Bashforth order of the Newton predictor: the guess at sample k integrates the
 #: polynomial through the velocities of the last ORDER samples from t_{k-1} to t_k (exact
-#: velocities from the previous solutions), an error of O(dt^(ORDER+1)): with 10,000 samples of
-#: a 2 s path, ~1e-16, inside the Newton tolerance, so most samples need no Newton step at all.
+#: velocities from the previous solutions), an error of O(dt^(ORDER+1)): along the TriMule's 2 s
+#: circle in 10,000 samples it is inside the Newton tolerance at 99 % of the samples, which then
+#: need no Newton step at all (in 1,000 samples, one step each, as a second-order guess needed).
 PREDICTOR_ORDER = 4
 #: Sum of |weights| / dt above which the predictor drops to a lower order at that sample
 #: (uniform steps give 6.7 at order 4, a step 1.6 times the previous ones about 12; very uneven
