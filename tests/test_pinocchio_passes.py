@@ -1,6 +1,6 @@
 """The pieces of the Pinocchio solver's batched passes, each against Pinocchio itself or a
-hand-derived case: the load-cell model against the tree model's rnea, data.f, data.oMi and
-data.J; the batched angle functions against the per-sample ones; the Adams-Bashforth predictor's
+hand-derived case: the joint loads read through views against fresh reads of Pinocchio's rnea,
+data.f, data.oMi, data.oMf and data.J; the batched angle functions against the per-sample ones; the Adams-Bashforth predictor's
 weights; the stage timings; the order in which the first failing sample's checks are reported;
 and the rnea-loop timing helper."""
 from __future__ import annotations
@@ -18,7 +18,7 @@ from pkm_dyn.mechanisms import trimule
 from pkm_dyn.pinocchio_model import STAGES, build_closed_loop_model, kinematics, solve, solve_model
 from pkm_dyn.pinocchio_model.floor import rnea_loop_seconds
 from pkm_dyn.pinocchio_model.kinematics import predictor_weights
-from pkm_dyn.pinocchio_model.load_cells import build_load_cell_model, frame_placements, tree_loads
+from pkm_dyn.pinocchio_model.joint_loads import frame_placements, tree_loads
 from pkm_dyn.pinocchio_model.task import TaskFunctions
 from pkm_dyn.trajectory import TaskSamples, circle, description_samples, sample_trajectory
 
@@ -29,10 +29,10 @@ SPECS = sorted(REPO.glob("urdf/*/*.yaml"))
 
 
 @pytest.mark.parametrize("spec", SPECS, ids=lambda p: f"{p.parent.name}/{p.stem}")
-def test_the_load_cell_model_gives_the_tree_models_forces_and_frames(spec: Path) -> None:
-    """At random states: tau equals the tree model's rnea (the cells at rest change nothing),
-    each cell's generalized force is the tree's data.f of its joint, and the joint and frame
-    placements and world Jacobian read from the cells' columns are data.oMi, data.oMf, data.J."""
+def test_the_joint_loads_are_pinocchios(spec: Path) -> None:
+    """At random states, each sample read through the views of one Data: tau, data.f, the joint
+    and frame placements and the world Jacobian equal a fresh rnea / computeJointJacobians on
+    another Data (exactly: the same computation on the same numbers)."""
     clm = build_closed_loop_model(load_description(spec))
     model = clm.model
     data = model.createData()
@@ -40,23 +40,21 @@ def test_the_load_cell_model_gives_the_tree_models_forces_and_frames(spec: Path)
     count = 5
     q = np.array([pin.integrate(model, clm.q_home, 0.05 * rng.standard_normal(model.nv)) for _ in range(count)])
     v, a = rng.standard_normal((count, model.nv)), rng.standard_normal((count, model.nv))
-    loads = tree_loads(build_load_cell_model(clm), model.njoints, q, v, a, report=lambda fraction: None)
+    loads = tree_loads(clm, q, v, a, report=lambda fraction: None)
     frames = tuple(range(model.nframes))
     R_frame, p_frame = frame_placements(model, loads, frames)
     for k in range(count):
         tau = pin.rnea(model, data, q[k], v[k], a[k])
-        scale = max(1.0, float(np.max(np.abs(tau))))
-        # the same operations on the same numbers, but in another tree: round-off of forces of `scale`
-        np.testing.assert_allclose(loads.tau[k], tau, rtol=0, atol=1e-13 * scale)
+        np.testing.assert_array_equal(loads.tau[k], tau)
         for jid in range(1, model.njoints):
-            np.testing.assert_allclose(loads.wrench_local[k, jid], data.f[jid].vector, rtol=0, atol=1e-12 * scale)
+            np.testing.assert_array_equal(loads.wrench_local[k, jid], data.f[jid].vector)
         pin.computeJointJacobians(model, data, q[k])
         pin.updateFramePlacements(model, data)
-        # placements of order 1 m composed through ~10 joints: round-off ~1e-15
-        np.testing.assert_allclose(loads.twist[k], data.J, rtol=0, atol=1e-13)
+        np.testing.assert_array_equal(loads.twist[k], data.J)
         for jid in range(model.njoints):
-            np.testing.assert_allclose(loads.rotation[k, jid], data.oMi[jid].rotation, rtol=0, atol=1e-13)
-            np.testing.assert_allclose(loads.origin[k, jid], data.oMi[jid].translation, rtol=0, atol=1e-13)
+            np.testing.assert_array_equal(loads.rotation[k, jid], data.oMi[jid].rotation)
+            np.testing.assert_array_equal(loads.origin[k, jid], data.oMi[jid].translation)
+        # oMf = oMi * iMf in numpy: the same products, summed in another order (placements ~1 m)
         for fid in frames:
             np.testing.assert_allclose(R_frame[k, fid], data.oMf[fid].rotation, rtol=0, atol=1e-13)
             np.testing.assert_allclose(p_frame[k, fid], data.oMf[fid].translation, rtol=0, atol=1e-13)

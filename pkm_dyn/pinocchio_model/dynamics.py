@@ -1,6 +1,6 @@
 r"""Inverse dynamics of the closed-loop samples: actuator forces F_a, closure forces lambda and
 constraint intensities F_c, for N samples at once (numpy over the per-sample Pinocchio results
-of :mod:`.load_cells`).
+of :mod:`.joint_loads`).
 
 1. ``tau = rnea(q, v, a)`` (gravity and armature from the description), minus the generalized
    force of the process wrench (the description's loads: an external force on the tool frame's
@@ -15,7 +15,7 @@ of :mod:`.load_cells`).
    space touches are *indeterminate*.
 3. The closure forces as world wrenches about O: lambda on frame2's body at frame2's origin
    (a weld's: frame1's wrench), minus it on frame1's body. Each joint's wrench ``data.f`` then
-   changes by the closure and process loads its subtree receives (:mod:`.load_cells`); the
+   changes by the closure and process loads its subtree receives (:mod:`.joint_loads`); the
    platform's parent joint wrench is the wrench the tree limb applies on the platform. Its
    generalized forces ``tau - S . (loads)`` must equal ``S F_a`` (the ``fext`` residual: it checks
    the lambda convention against the constraint Jacobian J of the KKT system).
@@ -33,7 +33,7 @@ import pinocchio as pin
 
 from ..errors import SingularityError
 from .kinematics import singular_values
-from .load_cells import TreeLoads, frame_placements
+from .joint_loads import TreeLoads, frame_placements
 from .model import ClosedLoopModel
 
 #: F_a must have no component in the null space of [S J^T] [-]: the basis is orthonormal, so a

@@ -2,8 +2,8 @@ r"""Joint reactions of the Pinocchio closed-loop model (``docs/joint_reactions.m
 samples at once.
 
 A tree joint's reaction is its wrench ``data.f[i]`` of ``rnea(q, v, a, fext)`` with the closure
-forces (and any process wrench) in ``fext`` (:class:`~.dynamics.PathForces`' ``wrench_local``,
-from the load-cell model): the spatial force that joint i's parent applies on the subtree it
+forces (and any process wrench) in ``fext`` (:class:`~.dynamics.PathForces`' ``wrench_local``:
+``data.f`` of ``rnea(q, v, a)``, :mod:`.joint_loads`, plus those loads): the spatial force that joint i's parent applies on the subtree it
 carries, about joint i's origin in joint i's frame, which for a URDF joint is its child link's
 frame (the actuator force included: ``S_i^T data.f[i] = tau_i - armature_i a_i``). A cut S
 joint's and a weld's reaction is its closure force lambda (the limb side, frame1, on the
@@ -21,7 +21,7 @@ import numpy as np
 
 from ..description.reaction_joints import ReactionJoint, reaction_joints
 from .dynamics import PathForces, closure_signs, closure_wrenches_O, cross
-from .load_cells import TreeLoads
+from .joint_loads import TreeLoads
 from .model import ClosedLoopModel
 
 #: A unit null-space closure load (orthonormal basis) that changes a reaction by more than this

@@ -10,8 +10,8 @@ outputs, and the linear algebra of all samples is then done at once in numpy:
 2. kinematics: the condition numbers of K; ``forwardKinematics(q, v, 0)`` per sample (the
    closure drifts gamma, ``J v`` and the task frames' motion); the accelerations
    ``K a = (-gamma; xddot - drift_t)``; the residual floors;
-3. dynamics: ``computeJointJacobians`` and ``rnea`` per sample on the load-cell model
-   (:mod:`.load_cells`); then ``[S J^T] [F_a; lambda] = tau``, F_c, the residuals and the
+3. dynamics: ``computeJointJacobians`` and ``rnea`` per sample, the joint placements and
+   wrenches kept (:mod:`.joint_loads`); then ``[S J^T] [F_a; lambda] = tau``, F_c, the residuals and the
    indeterminacy analysis (:mod:`.dynamics`) and the joint reactions (:mod:`.reactions`).
 
 Every check of a sample (Newton, limits, poses, condition numbers, residual floors, finite
@@ -37,7 +37,7 @@ from .kinematics import (
     CONDITION_NUMBER_BOUND, KinematicsWorkspace, factor, first_floor_failure, first_limit_violation, first_singular_K,
     solve_stack,
 )
-from .load_cells import build_load_cell_model, tree_loads
+from .joint_loads import tree_loads
 from .model import ClosedLoopModel, build_closed_loop_model
 from .reactions import INDETERMINATE_TOL as REACTION_INDETERMINATE_TOL, Reactions
 from .result import PinocchioResult, Residuals
@@ -222,8 +222,7 @@ def _solve_model(
 
     # 3. inverse dynamics and joint reactions
     start = clock()
-    cells = build_load_cell_model(clm)
-    loads = tree_loads(cells, clm.model.njoints, Q[:count], V[:count], Acc[:count], report=stage("dynamics"))
+    loads = tree_loads(clm, Q[:count], V[:count], Acc[:count], report=stage("dynamics"))
     process = description.loads.process_wrench
     process_samples = process.sample(t[:count]) if process is not None else None
     dynamics = Dynamics(clm, condition_number_bound=bound)
