@@ -18,7 +18,7 @@ from pkm_dyn.mechanisms import trimule
 from pkm_dyn.pinocchio_model import STAGES, build_closed_loop_model, kinematics, solve, solve_model
 from pkm_dyn.pinocchio_model.floor import rnea_loop_seconds
 from pkm_dyn.pinocchio_model.kinematics import predictor_weights
-from pkm_dyn.pinocchio_model.joint_loads import frame_placements, tree_loads
+from pkm_dyn.pinocchio_model.joint_loads import JointPlacements, frame_placements, tree_loads
 from pkm_dyn.pinocchio_model.task import TaskFunctions
 from pkm_dyn.trajectory import TaskSamples, circle, description_samples, sample_trajectory
 
@@ -40,7 +40,13 @@ def test_the_joint_loads_are_pinocchios(spec: Path) -> None:
     count = 5
     q = np.array([pin.integrate(model, clm.q_home, 0.05 * rng.standard_normal(model.nv)) for _ in range(count)])
     v, a = rng.standard_normal((count, model.nv)), rng.standard_normal((count, model.nv))
-    loads = tree_loads(clm, q, v, a, report=lambda fraction: None)
+    recorded = model.createData()
+    placements = JointPlacements(recorded, model.njoints, count, model.nv)
+    for k in range(count):
+        pin.computeJointJacobians(model, recorded, q[k])
+        placements.record(k)
+    placements.finish(count)
+    loads = tree_loads(clm, placements, v, a, q, report=lambda fraction: None)
     frames = tuple(range(model.nframes))
     R_frame, p_frame = frame_placements(model, loads, frames)
     for k in range(count):
@@ -237,3 +243,27 @@ def test_the_first_failure_keeps_the_earliest_sample_and_at_equal_samples_the_fi
     first.offer(KinematicsError(0, 0.0, "first sample"))
     with pytest.raises(KinematicsError, match="first sample"):
         first.raise_if_none_left()
+
+
+def test_views_that_do_not_follow_the_data_are_caught() -> None:
+    """The joint loads read pin.Data through views; copies in their place (a binding that
+    returns copies) are caught at the first checks and read afresh, and views that stop
+    following later are an error."""
+    from pkm_dyn.pinocchio_model.joint_loads import _Views
+
+    clm = build_closed_loop_model(load_description(TRIMULE_SPEC))
+    model = clm.model
+    data = model.createData()
+    rng = np.random.default_rng(2)
+    views = _Views(data, model.njoints, "wrenches")
+    views.views = [view.copy() for view in views.views]  # what a copying binding would give
+    pin.rnea(model, data, clm.q_home, rng.standard_normal(model.nv), rng.standard_normal(model.nv))
+    views.check()
+    np.testing.assert_array_equal(views.read(), np.concatenate([data.f[j].vector for j in range(1, model.njoints)]))
+    follows = _Views(data, model.njoints, "wrenches")
+    follows.check()
+    follows.check()
+    follows.views = [view.copy() for view in follows.views]
+    pin.rnea(model, data, clm.q_home, rng.standard_normal(model.nv), rng.standard_normal(model.nv))
+    with pytest.raises(RuntimeError, match="stopped following"):
+        follows.check()

@@ -1,7 +1,8 @@
-r"""Each tree joint's frame and wrench along N samples, read from Pinocchio's ``data`` after one
-``computeJointJacobians`` and one ``rnea`` per sample.
+r"""Each tree joint's frame and wrench along N samples, read from Pinocchio's ``data`` after the
+position analysis' last ``computeJointJacobians`` and one ``rnea`` per sample.
 
-Per sample, on the tree model: ``computeJointJacobians(q)`` gives every joint's placement
+Per sample, on the tree model: ``computeJointJacobians(q)`` (at the solution, by the position
+analysis) gives every joint's placement
 ``data.oMi`` (rotation ``R_i`` and origin ``p_i`` [m] in K) and the world Jacobian ``data.J``
 (each tree coordinate's unit twist ``S_i`` at the origin O of K); ``rnea(q, v, a)`` (no external
 force) gives ``tau`` [N, N m] and ``data.f[i]``: the spatial force [N, N m] that joint i's parent
@@ -9,8 +10,8 @@ applies on the subtree it carries, about joint i's origin in joint i's (child li
 
 They are read through numpy views of ``data``'s own arrays, made once (``data.f[i].vector``,
 ``data.oMi[i].rotation`` ...: Pinocchio writes these in place), and copied into (N, ...) arrays;
-the views are checked against a fresh read at the first and last samples, and a binding that
-returned copies instead would be caught there (the pass then reads afresh at every sample).
+the views are checked against a fresh read at the first two samples and the last, and a
+binding that returned copies instead would be caught there (the pass then reads afresh).
 
 Closure forces and a process wrench enter afterwards, linearly (:mod:`.dynamics`): a world
 wrench w on body b adds ``-w`` to the wrench of every joint that carries b and ``-S_i . w`` to
@@ -48,68 +49,99 @@ class TreeLoads:
     wrench_local: np.ndarray
 
 
+def _flat(array: np.ndarray) -> np.ndarray:
+    """The entries of a (column-major) Eigen matrix as one row: a view when ``array`` is one
+    (the transpose of a Fortran-ordered matrix is C-ordered), its entries column by column."""
+    return array.T.reshape(-1)
+
+
 class _Views:
-    """numpy views of a ``pin.Data``'s joint placements, joint wrenches and world Jacobian."""
+    """numpy views of a ``pin.Data``'s arrays, flattened column by column into one row per read
+    (``read``), with the same arrays read afresh (``fresh``) to check them against."""
 
-    def __init__(self, data: pin.Data, njoints: int) -> None:
-        self.data, self.njoints = data, njoints
-        self.rotation = [data.oMi[j].rotation for j in range(1, njoints)]
-        self.origin = [data.oMi[j].translation for j in range(1, njoints)]
-        self.wrench = [data.f[j].vector for j in range(1, njoints)]
-        self.jacobian = data.J
+    def __init__(self, data: pin.Data, njoints: int, what: str) -> None:
+        self.data, self.njoints, self.what = data, njoints, what
+        self.views = self._arrays()
+        self.read = self._from_views
+        self.checks = 0
 
-    def placements(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(rotations (njoints - 1, 3, 3), origins (njoints - 1, 3), data.J) as the views see them."""
-        return np.concatenate(self.rotation), np.concatenate(self.origin), self.jacobian
+    def _arrays(self) -> list[np.ndarray]:
+        data, joints = self.data, range(1, self.njoints)
+        if self.what == "placements":
+            return [_flat(data.J)] + [_flat(data.oMi[j].rotation) for j in joints] + \
+                [data.oMi[j].translation for j in joints]
+        return [data.f[j].vector for j in joints]
 
-    def wrenches(self) -> np.ndarray:
-        return np.concatenate(self.wrench)
+    def fresh(self) -> np.ndarray:
+        return np.concatenate(self._arrays())
 
-    def fresh_placements(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        data = self.data
-        return (np.concatenate([data.oMi[j].rotation for j in range(1, self.njoints)]),
-                np.concatenate([data.oMi[j].translation for j in range(1, self.njoints)]), data.J)
+    def _from_views(self) -> np.ndarray:
+        return np.concatenate(self.views)
 
-    def fresh_wrenches(self) -> np.ndarray:
-        return np.concatenate([self.data.f[j].vector for j in range(1, self.njoints)])
+    def check(self) -> None:
+        """Compare the views with a fresh read (twice at the start of a pass, once at its end): a
+        binding that returned copies is caught at the first check and read afresh from then on;
+        views that stopped following ``data`` later are an error."""
+        agree = np.array_equal(self.read(), self.fresh())
+        self.checks += 1
+        if not agree and self.checks <= 2:
+            self.read = self.fresh
+        elif not agree:
+            raise RuntimeError(f"pinocchio_model.joint_loads: the views of pin.Data's {self.what} stopped following it")
 
 
-def tree_loads(clm: ClosedLoopModel, q: np.ndarray, v: np.ndarray, a: np.ndarray, *,
+class JointPlacements:
+    """Each joint's placement and the world Jacobian along N samples, recorded from a ``pin.Data``
+    right after ``computeJointJacobians`` at each sample's q (:meth:`record`; the arrays are
+    complete after :meth:`finish`)."""
+
+    def __init__(self, data: pin.Data, njoints: int, n: int, nv: int) -> None:
+        self._views = _Views(data, njoints, "placements")
+        self._moving, self._nv = njoints - 1, nv
+        self._rows = np.empty((n, 6 * nv + 12 * (njoints - 1)))
+        self.rotation = np.zeros((n, njoints, 3, 3))
+        self.rotation[:, 0] = np.eye(3)
+        self.origin, self.twist = np.zeros((n, njoints, 3)), np.empty((n, 6, nv))
+
+    def record(self, k: int) -> None:
+        if k < 2:
+            self._views.check()
+        self._rows[k] = self._views.read()
+
+    def finish(self, count: int) -> None:
+        """After the last sample recorded (``count`` of them): the rows into the arrays."""
+        if count > 1:
+            self._views.check()
+        rows, moving, nv = self._rows[:count], self._moving, self._nv
+        self.twist[:count] = rows[:, :6 * nv].reshape(count, nv, 6).transpose(0, 2, 1)
+        self.rotation[:count, 1:] = rows[:, 6 * nv:6 * nv + 9 * moving].reshape(count, moving, 3, 3).transpose(0, 1, 3, 2)
+        self.origin[:count, 1:] = rows[:, 6 * nv + 9 * moving:].reshape(count, moving, 3)
+
+
+def tree_loads(clm: ClosedLoopModel, placements: JointPlacements, v: np.ndarray, a: np.ndarray, q: np.ndarray, *,
                report: Callable[[float], None]) -> TreeLoads:
-    """Per sample (rows of q, v, a): ``computeJointJacobians`` and ``rnea`` on the tree model,
-    their placements, unit twists, ``tau`` and joint wrenches kept (:class:`TreeLoads`)."""
+    """Per sample (rows of q, v, a): ``rnea`` on the tree model, ``tau`` and the joint wrenches
+    kept, with the placements recorded at the same q by the position analysis (the Jacobians
+    are not computed twice at one q)."""
     model = clm.model
     data = model.createData()
     n, nv, njoints = q.shape[0], model.nv, model.njoints
-    rotation = np.zeros((n, njoints, 3, 3))
-    rotation[:, 0] = np.eye(3)
-    origin, wrench = np.zeros((n, njoints, 3)), np.zeros((n, njoints, 6))
-    twist, tau = np.empty((n, 6, nv)), np.empty((n, nv))
-    views = _Views(data, njoints)
+    wrench, tau = np.zeros((n, njoints, 6)), np.empty((n, nv))
+    views = _Views(data, njoints, "wrenches")
     moving = njoints - 1
-    placements, wrenches = views.placements, views.wrenches
-    jacobians, rnea = pin.computeJointJacobians, pin.rnea
+    rnea = pin.rnea
     step = max(1, n // 25)
     for k in range(n):
-        if k == 1 and not _views_agree(views):  # a binding that copies: read afresh from here on
-            placements, wrenches = views.fresh_placements, views.fresh_wrenches
-        jacobians(model, data, q[k])
-        R, p, twist[k] = placements()
-        rotation[k, 1:], origin[k, 1:] = R.reshape(moving, 3, 3), p.reshape(moving, 3)
         tau[k] = rnea(model, data, q[k], v[k], a[k])
-        wrench[k, 1:] = wrenches().reshape(moving, 6)
+        if k < 2:
+            views.check()
+        wrench[k, 1:] = views.read().reshape(moving, 6)
         if (k + 1) % step == 0:
             report((k + 1) / n)
-    if n > 1 and placements == views.placements and not _views_agree(views):
-        raise RuntimeError("pinocchio_model.joint_loads: the views of pin.Data stopped following it; "
-                           "the joint wrenches and placements cannot be trusted")
-    return TreeLoads(rotation=rotation, origin=origin, twist=twist, tau=tau, wrench_local=wrench)
-
-
-def _views_agree(views: _Views) -> bool:
-    """Whether the views hold what a fresh read of ``data`` gives (after its last update)."""
-    return all(np.array_equal(seen, fresh) for seen, fresh in zip(views.placements(), views.fresh_placements())) and \
-        np.array_equal(views.wrenches(), views.fresh_wrenches())
+    if n > 1:
+        views.check()
+    return TreeLoads(rotation=placements.rotation[:n], origin=placements.origin[:n], twist=placements.twist[:n], tau=tau,
+                     wrench_local=wrench)
 
 
 def frame_placements(model: pin.Model, loads: TreeLoads, frame_ids: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
@@ -125,4 +157,4 @@ def frame_placements(model: pin.Model, loads: TreeLoads, frame_ids: tuple[int, .
     return R_joint @ R_fixed, np.einsum("nkij,kj->nki", R_joint, p_fixed) + p_joint
 
 
-__all__ = ["TreeLoads", "tree_loads", "frame_placements"]
+__all__ = ["JointPlacements", "TreeLoads", "tree_loads", "frame_placements"]

@@ -45,6 +45,7 @@ from scipy.linalg.lapack import dgecon, dgesv, dgetrf, dgetrs, dlange
 
 from ..errors import KinematicsError, SingularityError, WorkspaceError
 from ..trajectory import TaskSamples
+from .joint_loads import JointPlacements
 from .model import ClosedLoopModel, extracted
 from .task import TaskFunctions
 
@@ -412,6 +413,7 @@ class KinematicsWorkspace:
         V_padded = np.zeros((n + order, nv))  # V_padded[order + k] = v_k; zeros before sample 0
         V = V_padded[order:]
         rotation = np.empty((n, self.f, 3, 3)) if self.angles else None
+        joints = JointPlacements(self.data, self.model.njoints, n, nv)
         iterations = np.zeros(n, dtype=int)
         W = predictor_weights(t, order)
         step = max(1, n // 50)
@@ -438,6 +440,7 @@ class KinematicsWorkspace:
                     error, count = err, k
                     break
             K[k], phi[k] = self.K, self.phi
+            joints.record(k)  # data is at q_k's computeJointJacobians
             if rotation is not None:
                 rotation[k] = self.task_rotations()
             middle = clock()
@@ -446,10 +449,11 @@ class KinematicsWorkspace:
             t_velocities += clock() - middle
             if (k + 1) % step == 0:
                 report((k + 1) / n)
+        joints.finish(count)
         seconds["positions"] = seconds.get("positions", 0.0) + t_positions
         seconds["kinematics"] = seconds.get("kinematics", 0.0) + t_velocities
         return PathKinematics(count=count, error=error, q=Q, v=V, K=K, phi=phi, iterations=iterations,
-                              task_rotation=rotation)
+                              task_rotation=rotation, joints=joints)
 
     def drifts(self, q: np.ndarray, v: np.ndarray, *, report: Callable[[float], None]) -> tuple[np.ndarray, ...]:
         """At each sample's (q, v) (N rows): ``forwardKinematics(q, v, 0)`` and the closures'
@@ -493,6 +497,7 @@ class PathKinematics:
         iterations: Newton iterations of each sample (N,).
         task_rotation: each task's frame rotation in K (N, f, 3, 3), when a task coordinate is an
             angle (None otherwise).
+        joints: each joint's placement and the world Jacobian at each solution.
     """
 
     count: int
@@ -503,6 +508,7 @@ class PathKinematics:
     phi: np.ndarray
     iterations: np.ndarray
     task_rotation: np.ndarray | None
+    joints: JointPlacements
 
 
 # ---- batched stages over the samples (numpy) --------------------------------------------------

@@ -6,12 +6,12 @@ outputs, and the linear algebra of all samples is then done at once in numpy:
 1. positions (:meth:`.kinematics.KinematicsWorkspace.path`), in time order: Newton on the
    closures and task coordinates, warm-started from an Adams-Bashforth prediction off the
    previous samples' positions and velocities, and each sample's velocity ``v = K^+ (0; xdot)``
-   from K at its solution; then the joint limits and the poses of the angle coordinates;
+   from K at its solution (and the joint placements of its ``computeJointJacobians``); then the joint limits and the poses of the angle coordinates;
 2. kinematics: the condition numbers of K; ``forwardKinematics(q, v, 0)`` per sample (the
    closure drifts gamma, ``J v`` and the task frames' motion); the accelerations
    ``K a = (-gamma; xddot - drift_t)``; the residual floors;
-3. dynamics: ``computeJointJacobians`` and ``rnea`` per sample, the joint placements and
-   wrenches kept (:mod:`.joint_loads`); then ``[S J^T] [F_a; lambda] = tau``, F_c, the residuals and the
+3. dynamics: ``rnea`` per sample, the joint wrenches kept with the placements the position
+   analysis recorded (:mod:`.joint_loads`); then ``[S J^T] [F_a; lambda] = tau``, F_c, the residuals and the
    indeterminacy analysis (:mod:`.dynamics`) and the joint reactions (:mod:`.reactions`).
 
 Every check of a sample (Newton, limits, poses, condition numbers, residual floors, finite
@@ -222,7 +222,7 @@ def _solve_model(
 
     # 3. inverse dynamics and joint reactions
     start = clock()
-    loads = tree_loads(clm, Q[:count], V[:count], Acc[:count], report=stage("dynamics"))
+    loads = tree_loads(clm, path.joints, V[:count], Acc[:count], Q[:count], report=stage("dynamics"))
     process = description.loads.process_wrench
     process_samples = process.sample(t[:count]) if process is not None else None
     dynamics = Dynamics(clm, condition_number_bound=bound)
