@@ -28,11 +28,17 @@ REPO = Path(__file__).resolve().parent.parent
 SPECS = sorted(REPO.glob("urdf/*/*.yaml"))
 
 
+@pytest.mark.parametrize("layout", ["one view per vector", "one view per array"])
 @pytest.mark.parametrize("spec", SPECS, ids=lambda p: f"{p.parent.name}/{p.stem}")
-def test_the_joint_loads_are_pinocchios(spec: Path) -> None:
+def test_the_joint_loads_are_pinocchios(spec: Path, layout: str, monkeypatch: pytest.MonkeyPatch) -> None:
     """At random states, each sample read through the views of one Data: tau, data.f, the joint
     and frame placements and the world Jacobian equal a fresh rnea / computeJointJacobians on
-    another Data (exactly: the same computation on the same numbers)."""
+    another Data (exactly: the same computation on the same numbers); with one view over each
+    std::vector (data.oMi, data.f) and with one per element."""
+    from pkm_dyn.pinocchio_model import joint_loads
+
+    if layout == "one view per array":
+        monkeypatch.setattr(joint_loads, "_block", lambda items, width: None)
     clm = build_closed_loop_model(load_description(spec))
     model = clm.model
     data = model.createData()
@@ -256,14 +262,14 @@ def test_views_that_do_not_follow_the_data_are_caught() -> None:
     data = model.createData()
     rng = np.random.default_rng(2)
     views = _Views(data, model.njoints, "wrenches")
-    views.views = [view.copy() for view in views.views]  # what a copying binding would give
+    views.flat = [view.copy() for view in views.flat]  # what a copying binding would give
     pin.rnea(model, data, clm.q_home, rng.standard_normal(model.nv), rng.standard_normal(model.nv))
     views.check()
     np.testing.assert_array_equal(views.read(), np.concatenate([data.f[j].vector for j in range(1, model.njoints)]))
     follows = _Views(data, model.njoints, "wrenches")
     follows.check()
     follows.check()
-    follows.views = [view.copy() for view in follows.views]
+    follows.flat = [view.copy() for view in follows.flat]
     pin.rnea(model, data, clm.q_home, rng.standard_normal(model.nv), rng.standard_normal(model.nv))
     with pytest.raises(RuntimeError, match="stopped following"):
         follows.check()

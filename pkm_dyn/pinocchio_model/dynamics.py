@@ -32,8 +32,8 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import SingularityError
-from .kinematics import singular_values
 from .joint_loads import TreeLoads, frame_placements
+from .kinematics import singular_values
 from .model import ClosedLoopModel
 
 #: F_a must have no component in the null space of [S J^T] [-]: the basis is orthonormal, so a
@@ -182,6 +182,7 @@ class PathForces:
         F_c: constraint intensities (N, 6 - f) [N or N m].
         wrench_tree_A_K: wrench the tree limb applies on the platform, (f; m) about A in K (N, 6) [N, N m].
         wrench_local: each joint's wrench ``data.f`` with the closure and process loads (N, njoints, 6).
+        frames: the closures' frames at each sample.
         nullspace_lambda: orthonormal bases of the indeterminate closure forces (N, m, k) (k = 0
             when [S J^T] is square).
         F_c_sensitivity: change of F_c along them (N, 6 - f, k) [N or N m per unit].

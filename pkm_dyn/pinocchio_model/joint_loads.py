@@ -19,6 +19,7 @@ its generalized force, exactly what ``rnea(q, v, a, fext)`` does with them in ``
 """
 from __future__ import annotations
 
+import ctypes
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -55,33 +56,62 @@ def _flat(array: np.ndarray) -> np.ndarray:
     return array.T.reshape(-1)
 
 
+def _address(array: np.ndarray) -> int:
+    return int(array.__array_interface__["data"][0])
+
+
+def _block(items: list[np.ndarray], width: int) -> np.ndarray | None:
+    """One (len(items), width) view over ``items`` when they lie back to back in memory, each
+    ``width`` doubles from the previous one (the elements of a ``std::vector`` of fixed-size
+    Eigen objects, as in ``data.oMi`` and ``data.f``), else None."""
+    first = _address(items[0])
+    if any(_address(item) != first + 8 * width * k for k, item in enumerate(items)):
+        return None
+    memory = (ctypes.c_double * (width * len(items))).from_address(first)
+    return np.ctypeslib.as_array(memory).reshape(len(items), width)
+
+
 class _Views:
-    """numpy views of a ``pin.Data``'s arrays, flattened column by column into one row per read
-    (``read``), with the same arrays read afresh (``fresh``) to check them against."""
+    """Views of a ``pin.Data``'s arrays, read into one row per sample (``read``), with the same
+    entries read afresh (``fresh``) to check them against.
+
+    ``placements``: ``data.J`` column by column, then per joint 1 .. njoints - 1 its rotation
+    column by column and its origin (12 entries); ``wrenches``: per joint its ``data.f`` (6).
+    Where Pinocchio keeps them back to back (a ``std::vector``), one view covers them all.
+    """
 
     def __init__(self, data: pin.Data, njoints: int, what: str) -> None:
         self.data, self.njoints, self.what = data, njoints, what
-        self.views = self._arrays()
+        joints = range(1, njoints)
+        if what == "placements":
+            # an SE3 is its rotation (column-major) then its translation: 12 doubles
+            block = _block([data.oMi[j].rotation for j in joints], 12)
+            if block is not None and any(_address(data.oMi[j].translation) != _address(block[j - 1]) + 72 for j in joints):
+                block = None
+            self.views = [_flat(data.J)] + ([block] if block is not None else
+                                            [part for j in joints for part in (_flat(data.oMi[j].rotation),
+                                                                               data.oMi[j].translation)])
+        else:
+            block = _block([data.f[j].vector for j in joints], 6)
+            self.views = [block] if block is not None else [data.f[j].vector for j in joints]
+        self.flat = [view.reshape(-1) for view in self.views]
         self.read = self._from_views
         self.checks = 0
 
-    def _arrays(self) -> list[np.ndarray]:
+    def fresh(self) -> np.ndarray:
         data, joints = self.data, range(1, self.njoints)
         if self.what == "placements":
-            return [_flat(data.J)] + [_flat(data.oMi[j].rotation) for j in joints] + \
-                [data.oMi[j].translation for j in joints]
-        return [data.f[j].vector for j in joints]
-
-    def fresh(self) -> np.ndarray:
-        return np.concatenate(self._arrays())
+            return np.concatenate([_flat(data.J)] + [part for j in joints
+                                                     for part in (_flat(data.oMi[j].rotation), data.oMi[j].translation)])
+        return np.concatenate([data.f[j].vector for j in joints])
 
     def _from_views(self) -> np.ndarray:
-        return np.concatenate(self.views)
+        return np.concatenate(self.flat)
 
     def check(self) -> None:
         """Compare the views with a fresh read (twice at the start of a pass, once at its end): a
-        binding that returned copies is caught at the first check and read afresh from then on;
-        views that stopped following ``data`` later are an error."""
+        binding that returned copies, or another memory layout, is caught at the first check and
+        read afresh from then on; views that stopped following ``data`` later are an error."""
         agree = np.array_equal(self.read(), self.fresh())
         self.checks += 1
         if not agree and self.checks <= 2:
@@ -114,8 +144,9 @@ class JointPlacements:
             self._views.check()
         rows, moving, nv = self._rows[:count], self._moving, self._nv
         self.twist[:count] = rows[:, :6 * nv].reshape(count, nv, 6).transpose(0, 2, 1)
-        self.rotation[:count, 1:] = rows[:, 6 * nv:6 * nv + 9 * moving].reshape(count, moving, 3, 3).transpose(0, 1, 3, 2)
-        self.origin[:count, 1:] = rows[:, 6 * nv + 9 * moving:].reshape(count, moving, 3)
+        joints = rows[:, 6 * nv:].reshape(count, moving, 12)
+        self.rotation[:count, 1:] = joints[..., :9].reshape(count, moving, 3, 3).transpose(0, 1, 3, 2)
+        self.origin[:count, 1:] = joints[..., 9:]
 
 
 def tree_loads(clm: ClosedLoopModel, placements: JointPlacements, v: np.ndarray, a: np.ndarray, q: np.ndarray, *,
