@@ -112,7 +112,7 @@ class _Views:
         """Compare the views with a fresh read (twice at the start of a pass, once at its end): a
         binding that returned copies, or another memory layout, is caught at the first check and
         read afresh from then on; views that stopped following ``data`` later are an error."""
-        agree = np.array_equal(self.read(), self.fresh())
+        agree = np.array_equal(self.read(), self.fresh(), equal_nan=True)  # overflowed loads are NaN
         self.checks += 1
         if not agree and self.checks <= 2:
             self.read = self.fresh
