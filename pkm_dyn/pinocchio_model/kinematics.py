@@ -407,6 +407,8 @@ class KinematicsWorkspace:
         ``report(fraction)`` is called along the way; ``seconds`` gets ``"positions"`` and
         ``"kinematics"`` (the velocity solves) wall seconds added.
         """
+        clock = time.perf_counter
+        begin = clock()
         n, nv, order = samples.count, self.nv, PREDICTOR_ORDER
         t, x, xd = samples.time_s, samples.position, samples.velocity
         Q, K, phi = np.empty((n, self.clm.nq)), np.empty((n,) + self.K.shape), np.empty((n, self.m + self.f))
@@ -421,10 +423,8 @@ class KinematicsWorkspace:
         q_from, x_from, guess = q_start, x_start, q_start
         error: WorkspaceError | None = None
         count = n
-        t_positions = t_velocities = 0.0
-        clock = time.perf_counter
+        t_velocities = 0.0
         for k in range(n):
-            start = clock()
             x_k = x[k]
             if k:
                 q_from, x_from = Q[k - 1], x[k - 1]
@@ -445,12 +445,11 @@ class KinematicsWorkspace:
                 rotation[k] = self.task_rotations()
             middle = clock()
             V[k] = velocity(xd[k])
-            t_positions += middle - start
             t_velocities += clock() - middle
             if (k + 1) % step == 0:
                 report((k + 1) / n)
         joints.finish(count)
-        seconds["positions"] = seconds.get("positions", 0.0) + t_positions
+        seconds["positions"] = seconds.get("positions", 0.0) + (clock() - begin - t_velocities)
         seconds["kinematics"] = seconds.get("kinematics", 0.0) + t_velocities
         return PathKinematics(count=count, error=error, q=Q, v=V, K=K, phi=phi, iterations=iterations,
                               task_rotation=rotation, joints=joints)

@@ -200,9 +200,7 @@ def _solve_model(
     count = first.count
     K, factored, cond_K = K[:count], factored.head(count), cond_K[:count]
     Q, V = path.q[:count], path.v[:count]
-    seconds["kinematics"] += clock() - start
     Jv, gamma, frame_v, frame_a = kin.drifts(Q, V, report=stage("kinematics"))
-    start = clock()
     slot = kin.task_frame_slot
     rotation = None if path.task_rotation is None else path.task_rotation[:count]
     rates, drift_t = kin.task_functions.rates_and_drifts(rotation, frame_v[:, slot], frame_a[:, slot])
