@@ -78,12 +78,16 @@ class _Views:
     ``placements``: ``data.J`` column by column, then per joint 1 .. njoints - 1 its rotation
     column by column and its origin (12 entries); ``wrenches``: per joint its ``data.f`` (6).
     Where Pinocchio keeps them back to back (a ``std::vector``), one view covers them all.
+    ``closure rates`` (``data``: the closures' constraint datas, ``njoints`` unused): every
+    closure's ``constraint_velocity_error``, then every closure's ``constraint_acceleration_error``.
     """
 
-    def __init__(self, data: pin.Data, njoints: int, what: str) -> None:
+    def __init__(self, data, njoints: int, what: str) -> None:
         self.data, self.njoints, self.what = data, njoints, what
         joints = range(1, njoints)
-        if what == "placements":
+        if what == "closure rates":
+            self.views = self._closure_rates()
+        elif what == "placements":
             # an SE3 is its rotation (column-major) then its translation: 12 doubles
             block = _block([data.oMi[j].rotation for j in joints], 12)
             if block is not None and any(_address(data.oMi[j].translation) != _address(block[j - 1]) + 72 for j in joints):
@@ -98,8 +102,13 @@ class _Views:
         self.read = self._from_views
         self.checks = 0
 
+    def _closure_rates(self) -> list[np.ndarray]:
+        return [cd.constraint_velocity_error for cd in self.data] + [cd.constraint_acceleration_error for cd in self.data]
+
     def fresh(self) -> np.ndarray:
         data, joints = self.data, range(1, self.njoints)
+        if self.what == "closure rates":
+            return np.concatenate(self._closure_rates())
         if self.what == "placements":
             return np.concatenate([_flat(data.J)] + [part for j in joints
                                                      for part in (_flat(data.oMi[j].rotation), data.oMi[j].translation)])
@@ -117,7 +126,13 @@ class _Views:
         if not agree and self.checks <= 2:
             self.read = self.fresh
         elif not agree:
-            raise RuntimeError(f"pinocchio_model.joint_loads: the views of pin.Data's {self.what} stopped following it")
+            raise RuntimeError(f"pinocchio_model: the views of Pinocchio's {self.what} stopped following it")
+
+
+def data_views(data, njoints: int, what: str) -> _Views:
+    """Checked views of Pinocchio arrays (see :class:`_Views`): ``read()`` one row, ``check()``
+    at the first two uses and the last."""
+    return _Views(data, njoints, what)
 
 
 class JointPlacements:
@@ -188,4 +203,4 @@ def frame_placements(model: pin.Model, loads: TreeLoads, frame_ids: tuple[int, .
     return R_joint @ R_fixed, np.einsum("nkij,kj->nki", R_joint, p_fixed) + p_joint
 
 
-__all__ = ["JointPlacements", "TreeLoads", "tree_loads", "frame_placements"]
+__all__ = ["JointPlacements", "TreeLoads", "tree_loads", "frame_placements", "data_views"]

@@ -45,7 +45,7 @@ from scipy.linalg.lapack import dgecon, dgesv, dgetrf, dgetrs, dlange
 
 from ..errors import KinematicsError, SingularityError, WorkspaceError
 from ..trajectory import TaskSamples
-from .joint_loads import JointPlacements
+from .joint_loads import JointPlacements, data_views
 from .model import ClosedLoopModel, extracted
 from .task import TaskFunctions
 
@@ -467,19 +467,26 @@ class KinematicsWorkspace:
         zero = np.zeros(self.nv)
         slots, frames = tuple(self.closure_slots), tuple(enumerate(self.frames))
         kinematics, velocity, classical = pin.forwardKinematics, pin.getFrameVelocity, pin.getFrameClassicalAcceleration
+        m = self.m
+        rates = data_views(self.cds, 0, "closure rates") if m else None
         step = max(1, n // 25)
         for k in range(n):
             kinematics(model, data, q[k], v[k], zero)
-            Jv_k, gamma_k, frame_v_k, frame_a_k = Jv[k], gamma[k], frame_v[k], frame_a[k]
-            for cm, cd, rows in slots:
+            for cm, cd, _ in slots:
                 cm.calc(model, data, cd)
-                Jv_k[rows] = cd.constraint_velocity_error
-                gamma_k[rows] = cd.constraint_acceleration_error
+            if rates is not None:
+                if k < 2:
+                    rates.check()
+                both = rates.read()
+                Jv[k], gamma[k] = both[:m], both[m:]
+            frame_v_k, frame_a_k = frame_v[k], frame_a[k]
             for slot, fid in frames:
                 frame_v_k[slot] = velocity(model, data, fid, LWA).vector
                 frame_a_k[slot] = classical(model, data, fid, LWA).vector
             if (k + 1) % step == 0:
                 report((k + 1) / n)
+        if rates is not None and n > 1:
+            rates.check()
         return Jv, gamma, frame_v, frame_a
 
 
