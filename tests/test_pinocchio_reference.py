@@ -27,12 +27,19 @@ NAMES = sorted(shipped_descriptions())
 #: residual, kappa(K) <= 31 on the shipped trajectories (kinematics.CONDITION_NUMBER_BOUND's note),
 #: i.e. 3e-12. 1e-11 keeps a factor 3 over that bound (quadratic convergence usually leaves ~1e-16).
 Q_ATOL = 1e-11
-#: v, a, F_a, F_c, lambda, reactions, per channel, relative to that channel's peak over the
-#: trajectory: each is a least-squares / SVD solve with condition number <= 31 (K) or <= 25
-#: ([S J^T]) of inputs that change by the q difference above (3e-12 relative to unit lever arms)
-#: and by round-off (eps = 2.2e-16 times a few hundred operations): kappa * 3e-12 ~ 1e-10. The
-#: measured worst is far below (see the report printed with -s); 1e-9 leaves a decade over the bound.
+#: v, a, lambda, reactions, per channel, relative to that channel's peak over the trajectory:
+#: each is a least-squares / LU solve with condition number <= 31 (K) or <= 25 ([S J^T]) of
+#: inputs that change by the q difference above (3e-12 relative to unit lever arms) and by
+#: round-off (eps = 2.2e-16 times a few hundred operations): kappa * 3e-12 ~ 1e-10 for a channel
+#: near its kind's largest, more for a small one (its round-off is that of the large channels it
+#: is computed from). Measured worst (printed with -s): v 2.8e-11, a 3.1e-11 (the Exechon),
+#: lambda 5.2e-11, reactions 7.6e-11 (the weld TriMule's small moment channels); 1e-9 leaves a
+#: decade over them.
 REL_TOL = 1e-9
+#: F_a and F_c, per channel, relative to its peak: determinate forces of order 1e2-1e3 N out of
+#: the same solves; measured worst 1.7e-13 (F_a) and 1.6e-12 (F_c, the 3-RPS), so 1e-10 is met
+#: with a factor 60 to spare and still fails any change of the forces above round-off.
+FORCE_REL_TOL = 1e-10
 #: A channel's scale is its own peak, but at least this fraction of the largest channel of its kind
 #: (a channel that is zero or tiny, e.g. the moment of a point closure or an F_c of a few 1e-8 N m,
 #: holds round-off of the big channels it is computed from, ~1e-15 of their size).
@@ -98,5 +105,6 @@ def test_the_solver_reproduces_its_reference(name: str, reference: dict[str, np.
     }
     worst = {key: _worst_relative(*values) for key, values in channels.items()}
     print(f"{name}: q {q_error:.1e}", " ".join(f"{key} {value:.1e}" for key, value in worst.items()))
-    failing = {key: f"{value:.3e}" for key, value in worst.items() if not value < REL_TOL}
+    tolerance = {"F_a": FORCE_REL_TOL, "F_c": FORCE_REL_TOL}
+    failing = {key: f"{value:.3e}" for key, value in worst.items() if not value < tolerance.get(key, REL_TOL)}
     assert not failing, f"{name}: channels off the reference (relative to their peak): {failing}"
