@@ -52,7 +52,7 @@ def test_the_joint_loads_are_pinocchios(spec: Path, layout: str, monkeypatch: py
         pin.computeJointJacobians(model, recorded, q[k])
         placements.record(k)
     placements.finish(count)
-    loads = tree_loads(clm, placements, v, a, q, report=lambda fraction: None)
+    loads = tree_loads(clm, q, v, a, placements, report=lambda fraction: None)
     frames = tuple(range(model.nframes))
     R_frame, p_frame = frame_placements(model, loads, frames)
     for k in range(count):

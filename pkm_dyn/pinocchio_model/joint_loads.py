@@ -164,7 +164,7 @@ class JointPlacements:
         self.origin[:count, 1:] = joints[..., 9:]
 
 
-def tree_loads(clm: ClosedLoopModel, placements: JointPlacements, v: np.ndarray, a: np.ndarray, q: np.ndarray, *,
+def tree_loads(clm: ClosedLoopModel, q: np.ndarray, v: np.ndarray, a: np.ndarray, placements: JointPlacements, *,
                report: Callable[[float], None]) -> TreeLoads:
     """Per sample (rows of q, v, a): ``rnea`` on the tree model, ``tau`` and the joint wrenches
     kept, with the placements recorded at the same q by the position analysis (the Jacobians

@@ -220,7 +220,7 @@ def _solve_model(
 
     # 3. inverse dynamics and joint reactions
     start = clock()
-    loads = tree_loads(clm, path.joints, V[:count], Acc[:count], Q[:count], report=stage("dynamics"))
+    loads = tree_loads(clm, Q[:count], V[:count], Acc[:count], path.joints, report=stage("dynamics"))
     process = description.loads.process_wrench
     process_samples = process.sample(t[:count]) if process is not None else None
     dynamics = Dynamics(clm, condition_number_bound=bound)
