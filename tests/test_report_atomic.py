@@ -34,7 +34,7 @@ def quick_plots(monkeypatch: pytest.MonkeyPatch) -> None:
     real figure costs a second each."""
     from matplotlib.figure import Figure
 
-    def tiny(run):
+    def tiny(run, bins=None):
         figure = Figure(figsize=(1, 1))
         figure.subplots().plot([0, 1], [0, 1])
         return figure
