@@ -164,7 +164,8 @@ class PinocchioResult:
         return write_csv(path, self.columns())
 
     def save_npz(self, path: str | Path) -> Path:
-        """Write every array and label to a compressed NPZ (``np.load`` reads it back)."""
+        """Write every array and label to an NPZ (``np.load`` reads it back), uncompressed: a
+        trajectory's doubles shrink by ~20 % compressed, at 30x the time (0.2 s for 10,000 samples)."""
         path = Path(path)
         f = self.forces
         arrays = {
@@ -187,7 +188,7 @@ class PinocchioResult:
         for field in fields(self.residuals):
             arrays[f"residual_{field.name}"] = getattr(self.residuals, field.name)
         with path.open("wb") as handle:
-            np.savez_compressed(handle, **arrays)
+            np.savez(handle, **arrays)
         return path
 
 
