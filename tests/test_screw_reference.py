@@ -27,14 +27,18 @@ STRIDE = int(REFERENCE["wide_stride"])
 #: on the shipped descriptions (m or rad per m): 1e-10 covers it; a wrong sign anywhere in the
 #: kinematics moves q by far more.
 Q_ATOL = 1e-10
-#: Forces, twists, reactions: relative to the channel's peak |value| over the trajectory. They
-#: depend smoothly on q (condition numbers of J_i, W below ~100 here), so a q difference of
-#: 1e-10 changes them by ~1e-8 relative at the very worst; round-off of the 6x6 solves and sums
-#: is ~1e-14. A dropped body or a sign error changes them by percent.
+#: Forces, twists, reactions: relative to the channel's peak |value| over the trajectory (for a
+#: twist or wrench, each 3-vector half (v, w) or (f, m) of a body or joint is one channel: a
+#: component can be small just by the orientation of the axes). They depend smoothly on q
+#: (condition numbers of J_i, W below ~100 here), so a q difference of 1e-10 changes them by
+#: ~1e-8 relative at the very worst; round-off of the 6x6 solves and sums is ~1e-14. A dropped
+#: body or a sign error changes them by percent.
 REL_TOL = 1e-8
-#: A channel whose peak is this small relative to the largest of its group is zero in exact
-#: arithmetic (a balanced component, a body at rest); it is compared to the group's peak instead.
-ZERO_CHANNEL = 1e-9
+#: A channel whose peak is below this fraction of the largest of its group (all bodies' twists,
+#: all joints' reactions, all of F_a or F_c) is zero in exact arithmetic (the angular velocity of
+#: a body on a prismatic joint, a balanced component) and holds round-off only (~1e-16 of the
+#: group's peak): it is compared relative to this fraction of the group's peak instead.
+ZERO_CHANNEL = 1e-6
 
 
 def _case_result(case: str):
@@ -51,12 +55,17 @@ def _case_result(case: str):
     return screw.solve(description, samples)
 
 
-def _relative_error(new: np.ndarray, old: np.ndarray) -> float:
-    """Largest |new - old| over the samples, per channel (trailing axes) relative to its peak."""
+def _relative_error(new: np.ndarray, old: np.ndarray, *, halves: bool = False) -> float:
+    """Largest |new - old| over the samples, per channel relative to its peak; a channel is a
+    trailing index (F_a, F_c), or with ``halves`` a 3-vector half of each trailing 6-vector."""
     assert new.shape == old.shape, (new.shape, old.shape)
     if old.size == 0:
         return 0.0
-    peak = np.abs(old).max(axis=0)
+    if halves:
+        new, old = new.reshape(new.shape[:-1] + (2, 3)), old.reshape(old.shape[:-1] + (2, 3))
+        peak = np.abs(old).max(axis=(0, -1))[..., None]
+    else:
+        peak = np.abs(old).max(axis=0)
     scale = np.maximum(peak, ZERO_CHANNEL * peak.max(initial=0.0))
     scale = np.where(scale > 0.0, scale, 1.0)
     return float((np.abs(new - old).max(axis=0) / scale).max())
@@ -73,8 +82,8 @@ def worst_differences(case: str) -> dict[str, float]:
         "F_c": _relative_error(result.forces.F_c, ref["F_c"]),
         "condition_W": float(np.abs(result.condition_W / ref["condition_W"] - 1.0).max()),
         "condition_J": float(np.abs(result.condition_J / ref["condition_J"] - 1.0).max()),
-        "body_twists_L": _relative_error(result.body_twists_L[::STRIDE], ref["body_twists_L"]),
-        "reactions": _relative_error(result.reactions.wrench_K[::STRIDE], ref["reactions_wrench_K"]),
+        "body_twists_L": _relative_error(result.body_twists_L[::STRIDE], ref["body_twists_L"], halves=True),
+        "reactions": _relative_error(result.reactions.wrench_K[::STRIDE], ref["reactions_wrench_K"], halves=True),
     }
 
 

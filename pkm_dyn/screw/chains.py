@@ -104,6 +104,123 @@ class Body:
 
 
 @dataclass(frozen=True)
+class TreeLevel:
+    """The links at one depth of the spanning tree, for batched forward kinematics
+    (:func:`.position.link_placements`): all of them are placed by one batched product from
+    their parents' placements.
+
+    Attributes:
+        links, parents: link indices at this depth and of their parents.
+        revolute, prismatic: positions within ``links`` of the children of revolute
+            (continuous) and prismatic joints; ``revolute_joints`` / ``prismatic_joints`` their
+            joint indices in ``joint_order``.
+        origin_R (k, 3, 3), origin_p (k, 3): the parent joints' URDF origins.
+        axis_cross, axis_cross2 (r, 3, 3): ``R_origin [s x]`` and ``R_origin [s x]^2`` of the
+            revolute links (Rodrigues); prismatic_axis (s, 3): the prismatic axes in the child frame.
+    """
+
+    links: np.ndarray
+    parents: np.ndarray
+    revolute: np.ndarray
+    revolute_joints: np.ndarray
+    prismatic: np.ndarray
+    prismatic_joints: np.ndarray
+    origin_R: np.ndarray
+    origin_p: np.ndarray
+    axis_cross: np.ndarray
+    axis_cross2: np.ndarray
+    prismatic_axis: np.ndarray
+
+
+def tree_levels(link_parent: np.ndarray, link_joint: np.ndarray, joint_is_prismatic: np.ndarray,
+                origin_R: np.ndarray, origin_p: np.ndarray, axis_local: np.ndarray, axis_cross: np.ndarray,
+                axis_cross2: np.ndarray) -> tuple[TreeLevel, ...]:
+    """The tree's links grouped by depth (base excluded), parents before children."""
+    depth = np.zeros(len(link_parent), dtype=int)
+    for k in range(1, len(link_parent)):
+        depth[k] = depth[link_parent[k]] + 1
+    levels = []
+    for d in range(1, int(depth.max(initial=0)) + 1):
+        links = np.flatnonzero(depth == d)
+        joints = link_joint[links]
+        moving = joints >= 0
+        revolute = np.flatnonzero(moving & ~joint_is_prismatic[np.maximum(joints, 0)])
+        prismatic = np.flatnonzero(moving & joint_is_prismatic[np.maximum(joints, 0)])
+        levels.append(TreeLevel(
+            links=_frozen(links), parents=_frozen(link_parent[links]), revolute=_frozen(revolute),
+            revolute_joints=_frozen(joints[revolute]), prismatic=_frozen(prismatic),
+            prismatic_joints=_frozen(joints[prismatic]), origin_R=_frozen(origin_R[links]),
+            origin_p=_frozen(origin_p[links]), axis_cross=_frozen(axis_cross[links[revolute]]),
+            axis_cross2=_frozen(axis_cross2[links[revolute]]), prismatic_axis=_frozen(axis_local[links[prismatic]]),
+        ))
+    return tuple(levels)
+
+
+@dataclass(frozen=True)
+class ResidualRows:
+    """Where the position analysis's residual rows come from (:func:`.position.residuals`,
+    :func:`.position.residual_jacobian`): per closure its point rows (and a weld's rotation rows),
+    then the task rows.
+
+    Attributes:
+        row_links: the links whose placement enters a row (closure frames, task frames), unique.
+        closure_a, closure_b (c,): positions in ``row_links`` of each closure's frame1 / frame2.
+        point_rows (c, 3): row indices of each closure's point residual [m].
+        weld (w,): indices of the weld closures; weld_rows (w, 3) their rotation rows [rad].
+        task_row_links (f,): positions in ``row_links`` of each task coordinate's frame.
+        count: number of rows (closure rows, then the f task rows).
+        revolute_mask, prismatic_mask (u, n): 1.0 where a revolute / prismatic joint moves the
+            row link, else 0.0.
+        joint_child (n,): the child link of each moving joint; joint_axis (n, 3) its axis there.
+    """
+
+    row_links: np.ndarray
+    closure_a: np.ndarray
+    closure_b: np.ndarray
+    point_rows: np.ndarray
+    weld: np.ndarray
+    weld_rows: np.ndarray
+    task_row_links: np.ndarray
+    count: int
+    revolute_mask: np.ndarray
+    prismatic_mask: np.ndarray
+    joint_child: np.ndarray
+    joint_axis: np.ndarray
+
+
+def residual_rows(closures: tuple[tuple[str, int, int, str], ...], task_links: np.ndarray, moved_by: np.ndarray,
+                  joint_is_prismatic: np.ndarray, link_joint: np.ndarray, axis_local: np.ndarray) -> ResidualRows:
+    """Compile :class:`ResidualRows` from the tree and the closures and task frames."""
+    row_links = sorted({i for _, a, b, _ in closures for i in (a, b)} | {int(k) for k in task_links})
+    where = {link: u for u, link in enumerate(row_links)}
+    point_rows, weld, weld_rows, row = [], [], [], 0
+    for c, (ctype, _, _, _) in enumerate(closures):
+        point_rows.append([row, row + 1, row + 2])
+        row += 3
+        if ctype == "weld":
+            weld.append(c)
+            weld_rows.append([row, row + 1, row + 2])
+            row += 3
+    links = np.array(row_links, dtype=int)
+    moved = moved_by[links] if links.size else np.zeros((0, moved_by.shape[1]), dtype=bool)
+    n = len(joint_is_prismatic)
+    joint_child = np.zeros(n, dtype=int)
+    for k, j in enumerate(link_joint):
+        if j >= 0:
+            joint_child[j] = k
+    return ResidualRows(
+        row_links=_frozen(links), closure_a=_frozen(np.array([where[a] for _, a, _, _ in closures], dtype=int)),
+        closure_b=_frozen(np.array([where[b] for _, _, b, _ in closures], dtype=int)),
+        point_rows=_frozen(np.array(point_rows, dtype=int).reshape(-1, 3)), weld=_frozen(np.array(weld, dtype=int)),
+        weld_rows=_frozen(np.array(weld_rows, dtype=int).reshape(-1, 3)),
+        task_row_links=_frozen(np.array([where[int(k)] for k in task_links], dtype=int)),
+        count=row + len(task_links), revolute_mask=_frozen((moved & ~joint_is_prismatic[None, :]).astype(float)),
+        prismatic_mask=_frozen((moved & joint_is_prismatic[None, :]).astype(float)),
+        joint_child=_frozen(joint_child), joint_axis=_frozen(axis_local[joint_child]),
+    )
+
+
+@dataclass(frozen=True)
 class ScrewModel:
     """The description, compiled. Link placements come from :func:`.position.link_placements`.
 
@@ -145,6 +262,10 @@ class ScrewModel:
     virtual: tuple[tuple[int, int], ...]
     #: armature per actuated joint, in the order of F_a [kg or kg m^2]
     armature: np.ndarray
+    #: the tree by depth, for batched forward kinematics (:func:`tree_levels`)
+    levels: tuple[TreeLevel, ...] = ()
+    #: the residual rows of the position analysis (:func:`residual_rows`)
+    rows: ResidualRows | None = None
 
     def link_index(self, name: str) -> int:
         return self.link_names.index(name)
@@ -276,6 +397,9 @@ def compile_description(description: Description) -> ScrewModel:
         actuated=tuple(actuated_at[name] for name in desc.actuated_joints),
         virtual=tuple(virtual_at[vj.name] for _, vj in desc.virtual_joints),
         armature=_frozen(np.array([desc.armature.get(name, 0.0) for name in desc.actuated_joints], dtype=float)),
+        levels=tree_levels(link_parent, link_joint, joint_is_prismatic, origin_R, origin_p, axis_local, axis_cross,
+                           axis_cross2),
+        rows=residual_rows(closures, task_links, moved_by, joint_is_prismatic, link_joint, axis_local),
     )
 
 

@@ -19,13 +19,15 @@ Frames: positions in K [m], rotations K <- link; joint positions [rad or m].
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import WorkspaceError
 from ..trajectory import TaskSamples
+from .algebra import skew
 from .chains import ScrewModel
-from .task import check_task_poses, task_rate_rows, task_residuals
+from .task import POSITION, check_task_poses, task_rate_rows, task_residuals
 
 #: Residual below which a Newton iterate is an assembly, and the floor every solved sample must
 #: meet [m, rad]: the Pinocchio side's position floor (1e-12 m), so that the two solvers are
@@ -64,7 +66,13 @@ JOINT_LIMIT_TOLERANCE = 1e-9
 
 def link_placements(model: ScrewModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Rotation ``R_K_link`` (N, L, 3, 3) and origin ``p_link`` in K (N, L, 3) [m] of every link
-    for tree joint positions ``q`` (N, n) in ``joint_order`` [rad, m]."""
+    for tree joint positions ``q`` (N, n) in ``joint_order`` [rad, m].
+
+    Batched by tree depth (``ScrewModel.levels``): the links at one depth are placed together,
+    ``R = R_parent R_origin R_axis(q)`` with Rodrigues' ``R_origin R_axis = R_origin + sin q
+    R_origin [s x] + (1 - cos q) R_origin [s x]^2`` for a revolute joint, and ``p = p_parent +
+    R_parent p_origin (+ R s q`` for a prismatic joint).
+    """
     q = np.atleast_2d(np.asarray(q, dtype=float))
     n = q.shape[0]
     n_links = len(model.link_names)
@@ -72,33 +80,37 @@ def link_placements(model: ScrewModel, q: np.ndarray) -> tuple[np.ndarray, np.nd
     p = np.empty((n, n_links, 3))
     R[:, 0] = np.eye(3)
     p[:, 0] = 0.0
-    for k in range(1, n_links):
-        parent = model.link_parent[k]
-        Rp = R[:, parent]
-        p[:, k] = p[:, parent] + Rp @ model.origin_p[k]
-        j = model.link_joint[k]
-        if j < 0:
-            R[:, k] = Rp @ model.origin_R[k]
-        elif model.joint_is_prismatic[j]:
-            R[:, k] = Rp @ model.origin_R[k]
-            p[:, k] += (R[:, k] @ model.axis_local[k]) * q[:, j, None]
-        else:
-            angle = q[:, j]
-            local = (model.origin_R[k] + np.sin(angle)[:, None, None] * model.axis_cross[k]
-                     + (1.0 - np.cos(angle))[:, None, None] * model.axis_cross2[k])
-            R[:, k] = Rp @ local
+    for level in model.levels:
+        Rp = R[:, level.parents]
+        local = np.broadcast_to(level.origin_R, Rp.shape)
+        if level.revolute.size:
+            angle = q[:, level.revolute_joints][..., None, None]
+            local = local.copy()
+            local[:, level.revolute] = (level.origin_R[level.revolute] + np.sin(angle) * level.axis_cross
+                                        + (1.0 - np.cos(angle)) * level.axis_cross2)
+        Rk = Rp @ local
+        pk = p[:, level.parents] + (Rp @ level.origin_p[..., None])[..., 0]
+        if level.prismatic.size:
+            axis = (Rk[:, level.prismatic] @ level.prismatic_axis[..., None])[..., 0]
+            pk[:, level.prismatic] += axis * q[:, level.prismatic_joints, None]
+        R[:, level.links] = Rk
+        p[:, level.links] = pk
     return R, p
 
 
 def joint_axes(model: ScrewModel, R: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Axis in K (N, n, 3) and a point of it in K (N, n, 3) [m] of every moving tree joint."""
-    n_joints = len(model.joint_names)
-    child = np.empty(n_joints, dtype=int)
-    for k, j in enumerate(model.link_joint):
-        if j >= 0:
-            child[j] = k
-    axes = np.einsum("nkij,kj->nki", R[:, child], model.axis_local[child])
-    return axes, p[:, child]
+    rows = model.rows
+    axes = (R[:, rows.joint_child] @ rows.joint_axis[..., None])[..., 0]
+    return axes, p[:, rows.joint_child]
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a x b`` of (..., 3) arrays (broadcast), by components: ``np.cross`` without its axis
+    moves, for the small batched vectors of this solver."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
 def rotation_vectors(R: np.ndarray) -> np.ndarray:
@@ -134,78 +146,138 @@ def rotation_vectors(R: np.ndarray) -> np.ndarray:
 
 def residuals(model: ScrewModel, R: np.ndarray, p: np.ndarray, task_m: np.ndarray) -> np.ndarray:
     """Closure rows then task rows (N, m) [m, rad] for target task coordinates (N, f) [m, rad]."""
-    rows = []
-    for ctype, i1, i2, _ in model.closures:
-        rows.append(p[:, i1] - p[:, i2])
-        if ctype == "weld":
-            rows.append(rotation_vectors(np.swapaxes(R[:, i1], -1, -2) @ R[:, i2]))
-    rows.append(task_residuals(model.tasks, R, p, task_m))
-    return np.concatenate(rows, axis=1)
+    rows = model.rows
+    out = np.empty((R.shape[0], rows.count))
+    linked = p[:, rows.row_links]
+    if rows.point_rows.size:
+        out[:, rows.point_rows] = linked[:, rows.closure_a] - linked[:, rows.closure_b]
+    if rows.weld.size:
+        R_a = R[:, rows.row_links[rows.closure_a[rows.weld]]]
+        R_b = R[:, rows.row_links[rows.closure_b[rows.weld]]]
+        out[:, rows.weld_rows] = rotation_vectors(np.swapaxes(R_a, -1, -2) @ R_b)
+    f = task_m.shape[1]
+    out[:, rows.count - f:] = task_residuals(model.tasks, R, p, task_m)
+    return out
 
 
 def residual_jacobian(model: ScrewModel, R: np.ndarray, p: np.ndarray) -> np.ndarray:
     """d(residuals)/dq (N, m, n). Rotation rows use ``R_1^T (w_2 - w_1)``, exact at a closed weld
-    (the Newton iterate converges to one)."""
+    (the Newton iterate converges to one).
+
+    A row link u moves with revolute joint j (axis a_j through point r_j) at ``a_j x (p_u - r_j)
+    = -[p_u x] a_j - a_j x r_j`` (one batched 3x3 product for all joints) and turns at ``a_j``;
+    a prismatic joint moves it at ``a_j``.
+    """
+    rows = model.rows
+    count = R.shape[0]
     axes, points = joint_axes(model, R, p)
-    prismatic = model.joint_is_prismatic
+    A = np.swapaxes(axes, 1, 2)[:, None]  # (N, 1, 3, n)
+    moment = np.swapaxes(cross(axes, points), 1, 2)[:, None]  # (N, 1, 3, n): a_j x r_j
+    linear = skew(p[:, rows.row_links]) @ A  # (N, u, 3, n): [p_u x] a_j
+    linear += moment
+    linear *= -rows.revolute_mask[None, :, None, :]
+    if rows.prismatic_mask.any():
+        linear += A * rows.prismatic_mask[None, :, None, :]
+    out = np.empty((count, rows.count, A.shape[-1]))
+    if rows.point_rows.size:
+        out[:, rows.point_rows] = linear[:, rows.closure_a] - linear[:, rows.closure_b]
+    angular_tasks = bool(np.any(model.tasks.kinds != POSITION))
+    if rows.weld.size or angular_tasks:
+        angular = A * rows.revolute_mask[None, :, None, :]  # (N, u, 3, n)
+    if rows.weld.size:
+        a, b = rows.closure_a[rows.weld], rows.closure_b[rows.weld]
+        R_a = R[:, rows.row_links[a]]
+        out[:, rows.weld_rows] = np.swapaxes(R_a, -1, -2) @ (angular[:, b] - angular[:, a])
+    f = model.tasks.count
+    if f:
+        lin, ang = task_rate_rows(model.tasks, R)
+        task = rows.task_row_links
+        block = (lin[:, :, None, :] @ linear[:, task])[:, :, 0]
+        if angular_tasks:
+            block += (ang[:, :, None, :] @ angular[:, task])[:, :, 0]
+        out[:, rows.count - f:] = block
+    return out
 
-    def point_rows(link: int) -> np.ndarray:  # (N, 3, n): d p_link / dq
-        lever = p[:, link, None, :] - points
-        cols = np.where(prismatic[None, :, None], axes, np.cross(axes, lever))
-        return np.swapaxes(cols * model.moved_by[link][None, :, None], 1, 2)
 
-    def angular_rows(link: int) -> np.ndarray:  # (N, 3, n): angular velocity of link per joint rate
-        cols = axes * (model.moved_by[link] & ~prismatic)[None, :, None]
-        return np.swapaxes(cols, 1, 2)
+def least_squares(J: np.ndarray, r: np.ndarray, limit: float = np.inf) -> np.ndarray:
+    """``J^+ r`` (N, n) for Jacobians ``J`` (N, m, n) and right-hand sides ``r`` (N, m).
 
-    rows = []
-    for ctype, i1, i2, _ in model.closures:
-        rows.append(point_rows(i1) - point_rows(i2))
-        if ctype == "weld":
-            rows.append(np.swapaxes(R[:, i1], -1, -2) @ (angular_rows(i2) - angular_rows(i1)))
-    lin, ang = task_rate_rows(model.tasks, R)
-    for k, link in enumerate(model.task_links):
-        rows.append((np.einsum("ni,nij->nj", lin[:, k], point_rows(int(link)))
-                     + np.einsum("ni,nij->nj", ang[:, k], angular_rows(int(link))))[:, None, :])
-    return np.concatenate(rows, axis=1)
+    A square ``J`` is solved by LU (``np.linalg.solve``), a tall one (redundant closure rows,
+    full column rank) by its normal equations; both equal the pseudo-inverse's solution to
+    round-off while ``J`` is far from singular (the pseudo-inverse drops singular values only
+    below ~1e-15 of the largest). A sample whose solution is not finite or exceeds ``limit``
+    in any entry (near a singular ``J``), a batch with an exactly singular matrix, and a wide
+    ``J`` use ``np.linalg.pinv`` instead, as before.
+    """
+    m, n = J.shape[-2:]
+    x = None
+    with np.errstate(all="ignore"):
+        try:
+            if m == n:
+                x = np.linalg.solve(J, r[..., None])[..., 0]
+            elif m > n:
+                Jt = np.swapaxes(J, -1, -2)
+                x = np.linalg.solve(Jt @ J, Jt @ r[..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            x = None
+    if x is None:
+        return (np.linalg.pinv(J) @ r[..., None])[..., 0]
+    bad = ~(np.abs(x).max(axis=-1, initial=0.0) <= limit) & np.isfinite(J).all(axis=(-1, -2))
+    if bad.any():
+        x[bad] = (np.linalg.pinv(J[bad]) @ r[bad][..., None])[..., 0]
+    return x
 
 
-def _newton(model: ScrewModel, q: np.ndarray, task_m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _newton(model: ScrewModel, q: np.ndarray, task_m: np.ndarray, *, placements: bool = False
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | tuple[np.ndarray, np.ndarray, np.ndarray, tuple]:
     """Newton from ``q`` (N, n) toward ``task_m`` (N, f), batched; returns (q, converged (N,),
-    largest residual (N,))."""
+    largest residual (N,)), and with ``placements`` also ``(R, p)`` of the converged samples
+    (from the iteration that accepted them; other samples' entries are unset)."""
     q = np.array(q, dtype=float)
     n = q.shape[0]
     converged = np.zeros(n, dtype=bool)
     residual_max = np.full(n, np.inf)
     last_step = np.full(n, np.inf)
     active = np.arange(n)
+    if placements:
+        R_out = np.empty((n, len(model.link_names), 3, 3))
+        p_out = np.empty((n, len(model.link_names), 3))
     for _ in range(MAX_ITERATIONS + 1):
         R, p = link_placements(model, q[active])
         r = residuals(model, R, p, task_m[active])
-        residual_max[active] = np.abs(r).max(axis=1)
-        done = (last_step[active] < STEP_TOL) & (residual_max[active] < RESIDUAL_TOL)
-        converged[active[done]] = True
-        keep = ~done
-        active = active[keep]
+        size = np.abs(r).max(axis=1)
+        residual_max[active] = size
+        done = (last_step[active] < STEP_TOL) & (size < RESIDUAL_TOL)
+        if done.any():
+            converged[active[done]] = True
+            if placements:
+                R_out[active[done]] = R[done]
+                p_out[active[done]] = p[done]
+            keep = ~done
+            active, R, p, r = active[keep], R[keep], p[keep], r[keep]
         if active.size == 0:
             break
-        J = residual_jacobian(model, R[keep], p[keep])
-        step = -np.einsum("nij,nj->ni", np.linalg.pinv(J), r[keep])
+        J = residual_jacobian(model, R, p)
+        step = -least_squares(J, r, MAX_STEP)
         size = np.abs(step).max(axis=1)
         step *= np.minimum(1.0, MAX_STEP / np.maximum(size, 1e-300))[:, None]
         q[active] += step
         last_step[active] = np.abs(step).max(axis=1)
+    if placements:
+        return q, converged, residual_max, (R_out, p_out)
     return q, converged, residual_max
 
 
-def joint_rates_from_task(model: ScrewModel, q: np.ndarray, task_velocity: np.ndarray) -> np.ndarray:
+def joint_rates_from_task(model: ScrewModel, q: np.ndarray, task_velocity: np.ndarray,
+                          placements: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """Tree joint rates (N, n) [rad/s, m/s] that keep the closures and move the task coordinates
-    at ``task_velocity`` (N, f) [m/s, rad/s]: ``d(residual)/dq qdot = (0; xdot)`` (used as predictor)."""
-    R, p = link_placements(model, q)
+    at ``task_velocity`` (N, f) [m/s, rad/s]: ``d(residual)/dq qdot = (0; xdot)`` (used as
+    predictor); ``placements``: ``link_placements(model, q)`` when already known."""
+    R, p = link_placements(model, q) if placements is None else placements
     J = residual_jacobian(model, R, p)
     rhs = np.zeros(J.shape[:2])
     rhs[:, J.shape[1] - task_velocity.shape[1]:] = task_velocity
-    return np.einsum("nij,nj->ni", np.linalg.pinv(J), rhs)
+    return least_squares(J, rhs)
 
 
 def _hermite(s: float, h: float, x_a: np.ndarray, v_a: np.ndarray, x_b: np.ndarray,
@@ -245,10 +317,10 @@ def _continuation(model: ScrewModel, q_a: np.ndarray, qdot_a: np.ndarray, x_a: n
         s_next = min(1.0, s + ds)
         x_next, v_next = _hermite(s_next, h, x_a, v_a, x_b, v_b)
         dt = (s_next - s) * h
-        q_new, conv, _ = _newton(model, (q + qdot * dt)[None, :], x_next[None, :])
+        q_new, conv, _, placed = _newton(model, (q + qdot * dt)[None, :], x_next[None, :], placements=True)
         ok = bool(conv[0])
         if ok:
-            qdot_new = joint_rates_from_task(model, q_new, v_next[None, :])[0]
+            qdot_new = joint_rates_from_task(model, q_new, v_next[None, :], placed)[0]
             ok = _on_branch(q, qdot, q_new[0], qdot_new, dt)
         if ok:
             s, q, qdot = s_next, q_new[0], qdot_new
@@ -281,25 +353,33 @@ def check_joint_limits(model: ScrewModel, q: np.ndarray, time_s: np.ndarray) -> 
         )
 
 
-def position_residuals(model: ScrewModel, q: np.ndarray, task_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def residual_maxima(model: ScrewModel, R: np.ndarray, p: np.ndarray, task_m: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray]:
     """Largest |closure residual| (N,) [m; rad for weld rotation rows] and largest |task
-    residual| (N,) [m, rad] per sample at tree joint positions ``q`` (N, n) for task positions
-    ``task_m`` (N, f) [m, rad]."""
-    R, p = link_placements(model, q)
+    residual| (N,) [m, rad] per sample at link placements ``R, p`` (:func:`link_placements`)
+    for task positions ``task_m`` (N, f) [m, rad]."""
     r = np.abs(residuals(model, R, p, task_m))
     f = task_m.shape[1]
     closure = r[:, :r.shape[1] - f].max(axis=1, initial=0.0)
     return closure, r[:, r.shape[1] - f:].max(axis=1, initial=0.0)
 
 
-def velocity_residuals(model: ScrewModel, q: np.ndarray, qdot: np.ndarray,
-                       task_velocity: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+def position_residuals(model: ScrewModel, q: np.ndarray, task_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Largest |closure residual| (N,) [m; rad for weld rotation rows] and largest |task
+    residual| (N,) [m, rad] per sample at tree joint positions ``q`` (N, n) for task positions
+    ``task_m`` (N, f) [m, rad]."""
+    R, p = link_placements(model, q)
+    return residual_maxima(model, R, p, task_m)
+
+
+def velocity_residuals(model: ScrewModel, q: np.ndarray, qdot: np.ndarray, task_velocity: np.ndarray | None,
+                       placements: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Twist-level consistency per sample: largest |closure velocity| (N,) [m/s; rad/s for weld
     rotation rows], ``d(closure)/dq qdot``, and largest |task velocity error| (N,) [m/s, rad/s],
     ``d(task)/dq qdot - xdot`` (NaN when ``task_velocity`` is None), for tree joint positions
-    ``q`` and rates ``qdot`` (N, n)."""
-    R, p = link_placements(model, q)
-    rows = np.einsum("nij,nj->ni", residual_jacobian(model, R, p), qdot)  # (N, closure rows + f)
+    ``q`` and rates ``qdot`` (N, n); ``placements``: ``link_placements(model, q)`` when known."""
+    R, p = link_placements(model, q) if placements is None else placements
+    rows = (residual_jacobian(model, R, p) @ qdot[..., None])[..., 0]  # (N, closure rows + f)
     m = rows.shape[1] - model.task_axes_K.shape[0]
     closure = np.abs(rows[:, :m]).max(axis=1, initial=0.0)
     if task_velocity is None:
@@ -321,11 +401,36 @@ def check_residuals(closure: np.ndarray, task: np.ndarray, time_s: np.ndarray) -
         )
 
 
+@dataclass(frozen=True)
+class PositionSolution:
+    """The position analysis of N samples (:func:`position_analysis`).
+
+    Attributes:
+        q: tree joint positions (N, n) [rad, m].
+        link_R, link_p: every link's rotation K <- link (N, L, 3, 3) and origin in K (N, L, 3) [m]
+            at ``q`` (:func:`link_placements`, from the Newton iteration that accepted each sample).
+        closure_residual, task_residual: largest |closure| [m, rad] and |task| [m, rad] residual
+            per sample (N,), both <= ``RESIDUAL_TOL``.
+    """
+
+    q: np.ndarray
+    link_R: np.ndarray
+    link_p: np.ndarray
+    closure_residual: np.ndarray
+    task_residual: np.ndarray
+
+
 def solve_positions(model: ScrewModel, samples: TaskSamples,
                     progress: Callable[[int, int], None] | None = None) -> np.ndarray:
+    """Tree joint positions (N, n) [rad, m] of :func:`position_analysis`."""
+    return position_analysis(model, samples, progress).q
+
+
+def position_analysis(model: ScrewModel, samples: TaskSamples,
+                      progress: Callable[[int, int], None] | None = None) -> PositionSolution:
     """Tree joint positions (N, n) [rad, m] reaching the task positions of ``samples`` with every
     closure closed to ``RESIDUAL_TOL``, tracked from the description's ``home`` on its assembly
-    branch, within the URDF joint limits.
+    branch, within the URDF joint limits; with the link placements there.
 
     Every accepted step, between adjacent samples too, passes the branch check against its
     trapezoid (or Hermite) prediction; a step that fails it is subdivided (by intermediate
@@ -335,6 +440,8 @@ def solve_positions(model: ScrewModel, samples: TaskSamples,
     Raises:
         WorkspaceError: a sample no assembly reaches (near the previous sample's), a residual
             above ``RESIDUAL_TOL``, or a joint beyond its URDF limits.
+        SingularityError: a pose at an Euler sequence's singularity or a rotation coordinate's
+            jump (:func:`.task.check_task_poses`).
     """
     x, xdot, t = samples.position, samples.velocity, samples.time_s
     count = samples.count
@@ -342,6 +449,9 @@ def solve_positions(model: ScrewModel, samples: TaskSamples,
     q = np.zeros((count, n))
     qdot = np.zeros((count, n))
     solved = np.zeros(count, dtype=bool)
+    link_R = np.empty((count, len(model.link_names), 3, 3))
+    link_p = np.empty((count, len(model.link_names), 3))
+    placed = np.zeros(count, dtype=bool)  # link_R, link_p hold the placements at q
 
     def fail(k: int, residual: float, how: str) -> WorkspaceError:
         return WorkspaceError(
@@ -384,13 +494,15 @@ def solve_positions(model: ScrewModel, samples: TaskSamples,
                 q[target], qdot[target] = reached
                 ok = True
             else:
-                q_new, conv, _ = _newton(model, (q[a] + qdot[a] * dt)[None, :], x[target][None, :])
+                q_new, conv, _, at = _newton(model, (q[a] + qdot[a] * dt)[None, :], x[target][None, :],
+                                             placements=True)
                 ok = bool(conv[0])
                 if ok:
-                    qd_new = joint_rates_from_task(model, q_new, xdot[target][None, :])[0]
+                    qd_new = joint_rates_from_task(model, q_new, xdot[target][None, :], at)[0]
                     ok = _on_branch(q[a], qdot[a], q_new[0], qd_new, dt)
                 if ok:
                     q[target], qdot[target] = q_new[0], qd_new
+                    link_R[target], link_p[target], placed[target] = at[0][0], at[1][0], True
             if ok:
                 solved[target] = True
                 stack.pop()
@@ -414,25 +526,31 @@ def solve_positions(model: ScrewModel, samples: TaskSamples,
         s = ((t[rest] - t[left]) / (t[right] - t[left]))[:, None]
         guess = ((2 * s**3 - 3 * s**2 + 1) * q[left] + (s**3 - 2 * s**2 + s) * h * qdot[left]
                  + (-2 * s**3 + 3 * s**2) * q[right] + (s**3 - s**2) * h * qdot[right])
-        q_new, conv, _ = _newton(model, guess, x[rest])
+        q_new, conv, _, (R_new, p_new) = _newton(model, guess, x[rest], placements=True)
         span = np.abs(q[right] - q[left]).max(axis=1)
         conv &= np.abs(q_new - guess).max(axis=1) <= BRANCH_FRACTION * span + BRANCH_SLACK
-        q[rest[conv]] = q_new[conv]
-        solved[rest[conv]] = True
+        accepted = rest[conv]
+        q[accepted] = q_new[conv]
+        link_R[accepted], link_p[accepted], placed[accepted] = R_new[conv], p_new[conv], True
+        solved[accepted] = True
         for k in rest[~conv]:  # rare: track sequentially from the previous sample
             if not solved[k - 1] or not np.any(qdot[k - 1]):
                 qdot[k - 1] = joint_rates_from_task(model, q[k - 1][None, :], xdot[k - 1][None, :])[0]
             advance(int(k - 1), int(k))
 
-    check_residuals(*position_residuals(model, q, x), t)
+    missing = np.flatnonzero(~placed)  # the first sample, continuation targets: placed here
+    if missing.size:
+        link_R[missing], link_p[missing] = link_placements(model, q[missing])
+    closure, task = residual_maxima(model, link_R, link_p, x)
+    check_residuals(closure, task, t)
     check_joint_limits(model, q, t)
-    check_task_poses(model.tasks, link_placements(model, q)[0], t)
-    return q
+    check_task_poses(model.tasks, link_R, t)
+    return PositionSolution(q=q, link_R=link_R, link_p=link_p, closure_residual=closure, task_residual=task)
 
 
 __all__ = [
-    "link_placements", "joint_axes", "residuals", "residual_jacobian", "rotation_vectors",
-    "joint_rates_from_task", "solve_positions",
+    "link_placements", "joint_axes", "cross", "residuals", "residual_jacobian", "rotation_vectors", "least_squares",
+    "joint_rates_from_task", "solve_positions", "position_analysis", "PositionSolution", "residual_maxima",
     "position_residuals", "velocity_residuals", "check_residuals", "check_joint_limits",
     "RESIDUAL_TOL", "STEP_TOL", "MAX_ITERATIONS", "MAX_STEP", "COARSE_SAMPLES", "MAX_BISECTIONS",
     "JOINT_LIMIT_TOLERANCE",
