@@ -30,13 +30,23 @@ def skew(vector: np.ndarray) -> np.ndarray:
     return out
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a x b`` of (..., 3) arrays (broadcast), by components: ``np.cross`` without its axis
+    moves, for the small batched vectors of this solver."""
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
 def revolute_twist(axis: np.ndarray, point: np.ndarray, reference: np.ndarray) -> np.ndarray:
     """Unit twist of a revolute joint with unit ``axis`` s through ``point`` r, referred to
     ``reference`` A: ``((r - A) x s; s)``. All in the same axes [m]; shapes (..., 3) -> (..., 6)."""
     s = np.asarray(axis, dtype=float)
     lever = np.asarray(point, dtype=float) - np.asarray(reference, dtype=float)
     lever, s = np.broadcast_arrays(lever, s)
-    return np.concatenate([np.cross(lever, s), s], axis=-1)
+    return np.concatenate([cross(lever, s), s], axis=-1)
 
 
 def prismatic_twist(axis: np.ndarray) -> np.ndarray:
@@ -51,7 +61,7 @@ def unit_force(direction: np.ndarray, point: np.ndarray, reference: np.ndarray) 
     u = np.asarray(direction, dtype=float)
     lever = np.asarray(point, dtype=float) - np.asarray(reference, dtype=float)
     lever, u = np.broadcast_arrays(lever, u)
-    return np.concatenate([u, np.cross(lever, u)], axis=-1)
+    return np.concatenate([u, cross(lever, u)], axis=-1)
 
 
 def unit_couple(direction: np.ndarray) -> np.ndarray:
@@ -119,8 +129,8 @@ def lie_bracket(twist_k: np.ndarray, twist_l: np.ndarray) -> np.ndarray:
     """``[$k, $l] = ad($k) $l = (w_k x v_l + v_k x w_l; w_k x w_l)``; (..., 6) x2 -> (..., 6)."""
     a = np.asarray(twist_k, dtype=float)
     b = np.asarray(twist_l, dtype=float)
-    v = np.cross(a[..., 3:], b[..., :3]) + np.cross(a[..., :3], b[..., 3:])
-    return np.concatenate([v, np.cross(a[..., 3:], b[..., 3:])], axis=-1)
+    v = cross(a[..., 3:], b[..., :3]) + cross(a[..., :3], b[..., 3:])
+    return np.concatenate([v, cross(a[..., 3:], b[..., 3:])], axis=-1)
 
 
 def ad_transpose_apply(twist: np.ndarray, wrench: np.ndarray) -> np.ndarray:
@@ -128,8 +138,8 @@ def ad_transpose_apply(twist: np.ndarray, wrench: np.ndarray) -> np.ndarray:
     ``h = (f; m)``; (..., 6) x2 -> (..., 6)."""
     t = np.asarray(twist, dtype=float)
     h = np.asarray(wrench, dtype=float)
-    f = -np.cross(t[..., 3:], h[..., :3])
-    m = -np.cross(t[..., :3], h[..., :3]) - np.cross(t[..., 3:], h[..., 3:])
+    f = -cross(t[..., 3:], h[..., :3])
+    m = -cross(t[..., :3], h[..., :3]) - cross(t[..., 3:], h[..., 3:])
     return np.concatenate([f, m], axis=-1)
 
 

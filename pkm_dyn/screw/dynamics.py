@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .algebra import ad_transpose_apply, spatial_inertia
+from .algebra import ad_transpose_apply, cross, spatial_inertia
 from .chains import Body, ScrewModel
 
 
@@ -65,9 +65,10 @@ def dynamic_bodies(model: ScrewModel, assumptions: PaperAssumptions) -> tuple[tu
 
 
 def inertial_wrench(inertia_L: np.ndarray, twist_L: np.ndarray, accelerator_L: np.ndarray) -> np.ndarray:
-    """Eq. (6): ``-M^L Acc^L + ad(t^L)^T M^L t^L`` (..., 6) [N, N m] in the body frame."""
-    momentum = np.einsum("...ij,...j->...i", inertia_L, twist_L)
-    return -np.einsum("...ij,...j->...i", inertia_L, accelerator_L) + ad_transpose_apply(twist_L, momentum)
+    """Eq. (6): ``-M^L Acc^L + ad(t^L)^T M^L t^L`` (..., 6) [N, N m] in the body frame, for
+    spatial inertias (..., 6, 6) broadcast against the twists and accelerators (..., 6)."""
+    momentum = (inertia_L @ twist_L[..., None])[..., 0]
+    return -(inertia_L @ accelerator_L[..., None])[..., 0] + ad_transpose_apply(twist_L, momentum)
 
 
 def gravity_wrench(body: Body, R_K_L: np.ndarray, gravity_K: np.ndarray) -> np.ndarray:
@@ -75,6 +76,20 @@ def gravity_wrench(body: Body, R_K_L: np.ndarray, gravity_K: np.ndarray) -> np.n
     for link rotations ``R_K_L`` (N, 3, 3) and gravity ``gravity_K`` (3,) [m/s^2]."""
     force_L = body.mass_kg * np.einsum("nji,j->ni", R_K_L, gravity_K)
     return np.concatenate([force_L, np.cross(body.com_m, force_L)], axis=-1)
+
+
+def gravity_wrenches(masses_kg: np.ndarray, coms_m: np.ndarray, R_K_L: np.ndarray, gravity_K: np.ndarray) -> np.ndarray:
+    """Eq. (7) for B bodies at once: (N, B, 6) [N, N m] in each link frame, for masses (B,) [kg],
+    centres of mass (B, 3) [m] in the link frames, link rotations ``R_K_L`` (N, B, 3, 3) and
+    gravity ``gravity_K`` (3,) [m/s^2]: ``(m R^T g; c x m R^T g)``."""
+    force_L = masses_kg[:, None] * (np.swapaxes(R_K_L, -1, -2) @ np.asarray(gravity_K, dtype=float))
+    return np.concatenate([force_L, cross(coms_m, force_L)], axis=-1)
+
+
+def generalized_forces_stacked(partial_screws: np.ndarray, wrenches_L: np.ndarray) -> np.ndarray:
+    """Eqs. (9)-(10) for stacked bodies: ``F = -sum_b T_b^T $_w,b`` (N, 6) from the partial
+    screws (N, B, 6, 6) and overall wrenches (N, B, 6), both in each body's frame."""
+    return -(np.swapaxes(partial_screws, -1, -2) @ wrenches_L[..., None])[..., 0].sum(axis=1)
 
 
 def generalized_forces(count: int, partial_screws: list[np.ndarray], wrenches_L: list[np.ndarray]) -> np.ndarray:
@@ -86,4 +101,5 @@ def generalized_forces(count: int, partial_screws: list[np.ndarray], wrenches_L:
     return total
 
 
-__all__ = ["PaperAssumptions", "dynamic_bodies", "inertial_wrench", "gravity_wrench", "generalized_forces"]
+__all__ = ["PaperAssumptions", "dynamic_bodies", "inertial_wrench", "gravity_wrench", "gravity_wrenches",
+           "generalized_forces", "generalized_forces_stacked"]

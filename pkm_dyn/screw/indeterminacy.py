@@ -136,7 +136,8 @@ def sample_configuration(config: Configuration, count: int = CHECK_SAMPLES) -> C
     fields = {}
     for name in config.__dataclass_fields__:
         value = getattr(config, name)
-        fields[name] = tuple(v[index] for v in value) if isinstance(value, tuple) else value[index]
+        fields[name] = (tuple(v[index] for v in value) if isinstance(value, tuple)
+                        else None if value is None else value[index])
     return replace(config, **fields)
 
 

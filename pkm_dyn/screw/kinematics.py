@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import DescriptionError, SingularityError
-from .algebra import adjoint, lie_bracket, normalize_wrench, prismatic_twist, revolute_twist, unit_force
+from .algebra import adjoint, cross, lie_bracket, normalize_wrench, unit_force
 from .chains import PLATFORM, Body, ScrewModel
 from .position import link_placements
 from .task import angular_drift, task_rate_rows
@@ -72,6 +72,10 @@ class Configuration:
     condition_W: np.ndarray
     condition_J: np.ndarray
     condition_task: np.ndarray
+    #: ``jacobians``, ``jacobian_inverses`` and ``P`` stacked over the limbs (N, limbs, 6, 6)
+    J_all: np.ndarray | None = None
+    J_inv_all: np.ndarray | None = None
+    P_all: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -96,24 +100,73 @@ class Motion:
     hessian_terms: tuple[np.ndarray, ...]
     qdot: np.ndarray
     qddot: np.ndarray
+    #: ``limb_rates``, ``limb_accelerations`` (N, limbs, 6) and ``hessian_terms`` (N, limbs, 7, 6) stacked
+    rates_all: np.ndarray | None = None
+    accelerations_all: np.ndarray | None = None
+    terms_all: np.ndarray | None = None
 
 
 def _mv(matrix: np.ndarray, vector: np.ndarray) -> np.ndarray:
-    return np.einsum("...ij,...j->...i", matrix, vector)
+    return (matrix @ vector[..., None])[..., 0]
+
+
+def chain_twists_stacked(model: ScrewModel, link_R: np.ndarray, link_p: np.ndarray,
+                         reference_K: np.ndarray) -> np.ndarray:
+    """``J_i`` of every limb stacked (N, limbs, 6, 6): unit twists in K' of each chain's joints
+    as columns (Eq. 1), all joints of all limbs in one batched evaluation."""
+    joints = [cj for limb in model.limbs for cj in limb.joints]
+    links = np.array([cj.link for cj in joints], dtype=int)
+    axis_local = np.array([cj.axis_local for cj in joints], dtype=float).reshape(-1, 3)
+    point_local = np.array([cj.point_local for cj in joints], dtype=float).reshape(-1, 3)
+    in_base = np.array([cj.axis_in_base for cj in joints], dtype=bool)
+    prismatic = np.array([cj.type == "prismatic" for cj in joints], dtype=bool)
+    R = link_R[:, links]  # (N, M, 3, 3)
+    axis = (R @ axis_local[..., None])[..., 0]
+    if in_base.any():
+        axis[:, in_base] = axis_local[in_base]
+    point = link_p[:, links] + (R @ point_local[..., None])[..., 0]
+    twists = np.empty(axis.shape[:2] + (6,))
+    twists[..., :3] = cross(point - reference_K[:, None, :], axis)
+    twists[..., 3:] = axis
+    if prismatic.any():
+        twists[:, prismatic, :3] = axis[:, prismatic]
+        twists[:, prismatic, 3:] = 0.0
+    n = link_R.shape[0]
+    return np.ascontiguousarray(np.swapaxes(twists.reshape(n, len(model.limbs), 6, 6), -1, -2))
 
 
 def chain_twists(model: ScrewModel, link_R: np.ndarray, link_p: np.ndarray, reference_K: np.ndarray) -> tuple[np.ndarray, ...]:
     """``J_i`` (N, 6, 6) of every limb: unit twists in K' of its chain joints (Eq. 1)."""
-    out = []
-    for limb in model.limbs:
-        columns = []
-        for cj in limb.joints:
-            R = link_R[:, cj.link]
-            axis = np.broadcast_to(cj.axis_local, R.shape[:-1]) if cj.axis_in_base else R @ cj.axis_local
-            point = link_p[:, cj.link] + R @ cj.point_local
-            columns.append(prismatic_twist(axis) if cj.type == "prismatic" else revolute_twist(axis, point, reference_K))
-        out.append(np.stack(columns, axis=-1))
-    return tuple(out)
+    stacked = chain_twists_stacked(model, link_R, link_p, reference_K)
+    return tuple(stacked[:, li] for li in range(stacked.shape[1]))
+
+
+#: Condition numbers up to this come from the eigenvalues of the Gram matrix ``M^T M``
+#: (``sqrt(lambda_max / lambda_min)``), whose relative error ~ eps cond^2 / 2 is < 1e-10 here;
+#: larger ones (and non-finite matrices) from the singular values of ``M`` itself, exact to
+#: round-off up to ``MAX_CONDITION_NUMBER`` and beyond.
+GRAM_CONDITION_LIMIT = 1e3
+
+
+def condition_numbers(matrices: np.ndarray) -> np.ndarray:
+    """2-norm condition numbers ``sigma_max / sigma_min`` (...) of square matrices (..., m, m),
+    as ``np.linalg.cond`` (inf for a singular matrix), at the cost of a symmetric eigenvalue
+    problem for the well-conditioned ones (:data:`GRAM_CONDITION_LIMIT`)."""
+    M = np.asarray(matrices, dtype=float)
+    shape = M.shape[:-2]
+    M = M.reshape((-1,) + M.shape[-2:])
+    out = np.full(M.shape[0], np.inf)
+    finite = np.isfinite(M).all(axis=(-1, -2))
+    if finite.any():
+        Mf = M[finite] if not finite.all() else M
+        eigen = np.linalg.eigvalsh(np.swapaxes(Mf, -1, -2) @ Mf)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            out[finite] = np.sqrt(eigen[:, -1] / eigen[:, 0])
+    exact = ~(out <= GRAM_CONDITION_LIMIT)
+    if exact.any():
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            out[exact] = np.linalg.cond(M[exact])
+    return out.reshape(shape)
 
 
 def hessian(jacobian: np.ndarray) -> np.ndarray:
@@ -247,11 +300,12 @@ def check_home(model: ScrewModel, max_condition_number: float = MAX_CONDITION_NU
 
 def configuration(model: ScrewModel, joint_positions: np.ndarray, time_s: np.ndarray,
                   max_condition_number: float = MAX_CONDITION_NUMBER, *, use_task: bool = True,
-                  diagnose: bool = True) -> Configuration:
+                  diagnose: bool = True, placements: tuple[np.ndarray, np.ndarray] | None = None) -> Configuration:
     """``J_i``, ``W``, ``A``, ``P_i`` and the task matrix at tree joint positions (N, n).
 
     ``use_task=False`` (motion given by joint rates, not task rates) skips the task matrix's
-    check and reports its condition number as NaN.
+    check and reports its condition number as NaN. ``placements``: the link placements
+    ``(R, p)`` at ``joint_positions`` when known (:func:`.position.link_placements`).
 
     Raises:
         DescriptionError: (``diagnose``) the singular matrix is singular by construction: also at
@@ -261,49 +315,62 @@ def configuration(model: ScrewModel, joint_positions: np.ndarray, time_s: np.nda
             sample, its time and the number).
     """
     q = np.atleast_2d(np.asarray(joint_positions, dtype=float))
-    R, p = link_placements(model, q)
+    R, p = link_placements(model, q) if placements is None else placements
     A_point_K = p[:, model.reference_link]
-    J = chain_twists(model, R, p, A_point_K)
-    condition_J = np.stack([np.linalg.cond(Ji) for Ji in J], axis=-1)
+    J_all = chain_twists_stacked(model, R, p, A_point_K)
+    condition_J = condition_numbers(J_all)
     for li in range(len(model.limbs)):
         _check(model, condition_J[:, li], f"J:{li}", time_s, max_condition_number, use_task=use_task,
                diagnose=diagnose)
-    J_inv = tuple(np.linalg.inv(Ji) for Ji in J)
-    rows = [J_inv[li][:, ci, :] for li, ci in model.actuated + model.virtual]
-    columns = [J[li][:, :, ci] for li, ci in model.actuated + model.virtual]
-    W = np.stack([normalize_wrench(r) for r in rows], axis=-1)
-    A_diag = np.einsum("nik,nik->nk", W, np.stack(columns, axis=-1))
-    condition_W = np.linalg.cond(W)
-    _check(model, condition_W, "W", time_s, max_condition_number, use_task=use_task, diagnose=diagnose)
-    W_invT_A = np.linalg.inv(np.swapaxes(W, -1, -2)) * A_diag[:, None, :]
-    P = tuple(Ji_inv @ W_invT_A for Ji_inv in J_inv)
+    J_inv_all = np.linalg.inv(J_all)
+    order = model.actuated + model.virtual
+    limb_of = np.array([li for li, _ in order], dtype=int)
+    chain_of = np.array([ci for _, ci in order], dtype=int)
+    rows = J_inv_all[:, limb_of, chain_of, :]  # (N, 6, 6): row k of J_i^-1 per wrench
+    W = np.ascontiguousarray(np.swapaxes(normalize_wrench(rows), -1, -2))
+    columns = np.swapaxes(J_all[:, limb_of, :, chain_of], 0, 1)  # (N, 6 wrenches, 6 components)
+    A_diag = (W * np.swapaxes(columns, -1, -2)).sum(axis=1)
     f = model.dof
     lin, ang = task_rate_rows(model.tasks, R)
     task_rows = unit_force(lin, p[:, model.task_links], A_point_K[:, None, :])
     task_rows[..., 3:] += ang
     task_matrix = np.concatenate([task_rows, np.swapaxes(W[:, :, f:], -1, -2)], axis=1)
-    if not use_task:
-        condition_task = np.full(q.shape[0], np.nan)
+    if use_task:
+        both = condition_numbers(np.stack([W, task_matrix], axis=1))
+        condition_W, condition_task = both[:, 0], both[:, 1]
     else:
-        condition_task = np.linalg.cond(task_matrix)
+        condition_W = condition_numbers(W)
+        condition_task = np.full(q.shape[0], np.nan)
+    _check(model, condition_W, "W", time_s, max_condition_number, use_task=use_task, diagnose=diagnose)
+    W_invT_A = np.linalg.inv(np.swapaxes(W, -1, -2)) * A_diag[:, None, :]
+    P_all = J_inv_all @ W_invT_A[:, None]
+    if use_task:
         _check(model, condition_task, "task", time_s, max_condition_number, use_task=use_task, diagnose=diagnose)
+    limbs = range(len(model.limbs))
     return Configuration(
-        joint_positions=q, link_R=R, link_p=p, reference_K=A_point_K, jacobians=J, jacobian_inverses=J_inv, W=W,
-        A_diag=A_diag, W_invT_A=W_invT_A, P=P, task_matrix=task_matrix, condition_W=condition_W,
-        condition_J=condition_J, condition_task=condition_task,
+        joint_positions=q, link_R=R, link_p=p, reference_K=A_point_K, jacobians=tuple(J_all[:, li] for li in limbs),
+        jacobian_inverses=tuple(J_inv_all[:, li] for li in limbs), W=W, A_diag=A_diag, W_invT_A=W_invT_A,
+        P=tuple(P_all[:, li] for li in limbs), task_matrix=task_matrix, condition_W=condition_W,
+        condition_J=condition_J, condition_task=condition_task, J_all=J_all, J_inv_all=J_inv_all, P_all=P_all,
     )
 
 
 def _finish(model: ScrewModel, config: Configuration, twist: np.ndarray, accelerator: np.ndarray,
-            rates: tuple[np.ndarray, ...], terms: tuple[np.ndarray, ...]) -> Motion:
-    accelerations = tuple(_mv(Ji_inv, accelerator - h[:, 6]) for Ji_inv, h in zip(config.jacobian_inverses, terms))
+            rates: np.ndarray, terms: np.ndarray) -> Motion:
+    """Every limb's joint accelerations and ``qdot``, ``qddot`` from the platform twist and
+    accelerator (N, 6), the limbs' rates (N, limbs, 6) and Hessian terms (N, limbs, 7, 6)."""
+    accelerations = (config.J_inv_all @ (accelerator[:, None, :] - terms[:, :, 6])[..., None])[..., 0]
+    order = model.actuated + model.virtual
+    limb_of = np.array([li for li, _ in order], dtype=int)
+    b = (config.W * np.swapaxes(terms[:, limb_of, 6], -1, -2)).sum(axis=1)  # w_k . (thetadot^T H thetadot)
     W_T = np.swapaxes(config.W, -1, -2)
-    b = np.stack([np.einsum("ni,ni->n", config.W[:, :, k], terms[li][:, 6])
-                  for k, (li, _) in enumerate(model.actuated + model.virtual)], axis=-1)
+    limbs = range(rates.shape[1])
     return Motion(
-        platform_twist_K=twist, platform_accelerator_K=accelerator, limb_rates=rates,
-        limb_accelerations=accelerations, hessian_terms=terms,
+        platform_twist_K=twist, platform_accelerator_K=accelerator, limb_rates=tuple(rates[:, li] for li in limbs),
+        limb_accelerations=tuple(accelerations[:, li] for li in limbs),
+        hessian_terms=tuple(terms[:, li] for li in limbs),
         qdot=_mv(W_T, twist) / config.A_diag, qddot=(_mv(W_T, accelerator) - b) / config.A_diag,
+        rates_all=rates, accelerations_all=accelerations, terms_all=terms,
     )
 
 
@@ -324,18 +391,18 @@ def motion_from_task(model: ScrewModel, config: Configuration, task_velocity: np
     rhs = np.zeros((n, 6))
     rhs[:, :f] = task_velocity
     twist = np.linalg.solve(config.task_matrix, rhs[..., None])[..., 0]
-    rates = tuple(_mv(Ji_inv, twist) for Ji_inv in config.jacobian_inverses)
-    terms = tuple(hessian_terms(Ji, r) for Ji, r in zip(config.jacobians, rates))
+    rates = (config.J_inv_all @ twist[:, None, :, None])[..., 0]  # (N, limbs, 6)
+    terms = hessian_terms(config.J_all, rates)  # (N, limbs, 7, 6)
     v, w = twist[:, :3], twist[:, 3:]
     lever = config.link_p[:, model.task_links] - config.reference_K[:, None, :]  # (N, f, 3)
     w_b = w[:, None, :]
-    classical = np.cross(w, v)[:, None, :] + np.cross(w_b, np.cross(w_b, lever))
+    classical = cross(w, v)[:, None, :] + cross(w_b, cross(w_b, lever))
     rhs = np.zeros((n, 6))
     lin, _ = task_rate_rows(model.tasks, config.link_R)
-    rhs[:, :f] = (task_acceleration - np.einsum("nki,nki->nk", lin, classical)
+    rhs[:, :f] = (task_acceleration - (lin * classical).sum(axis=-1)
                   - angular_drift(model.tasks, config.link_R, w))
     for row, (li, _) in enumerate(model.virtual):
-        rhs[:, f + row] = np.einsum("ni,ni->n", config.W[:, :, f + row], terms[li][:, 6])
+        rhs[:, f + row] = (config.W[:, :, f + row] * terms[:, li, 6]).sum(axis=-1)
     accelerator = np.linalg.solve(config.task_matrix, rhs[..., None])[..., 0]
     return _finish(model, config, twist, accelerator, rates, terms)
 
@@ -357,8 +424,8 @@ def motion_from_joints(model: ScrewModel, config: Configuration, joint_velocitie
     J = config.jacobians[li]
     twist = _mv(J, rate)
     accelerator = _mv(J, acc) + hessian_terms(J, rate)[:, 6]
-    rates = tuple(_mv(Ji_inv, twist) for Ji_inv in config.jacobian_inverses)
-    terms = tuple(hessian_terms(Ji, r) for Ji, r in zip(config.jacobians, rates))
+    rates = (config.J_inv_all @ twist[:, None, :, None])[..., 0]
+    terms = hessian_terms(config.J_all, rates)
     return _finish(model, config, twist, accelerator, rates, terms)
 
 
@@ -394,7 +461,33 @@ def body_motion(model: ScrewModel, config: Configuration, motion: Motion, body: 
     return _mv(Ad, twist), _mv(Ad, accelerator)
 
 
+def body_screws(model: ScrewModel, config: Configuration, motion: Motion, bodies: tuple[Body, ...]
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`body_adjoint`, :func:`body_motion` and :func:`partial_screws` of ``bodies`` (B) at
+    once: ``Ad`` (N, B, 6, 6), twist and accelerator in ``K^L`` (N, B, 6) and ``T`` (N, B, 6, 6)
+    (Eqs. 2-5). A platform body is treated as a limb body moved by all six "joints" of the
+    identity chain with rates ``$t``: ``T_p = Ad I W^-T A``."""
+    n = config.W.shape[0]
+    limbs = len(model.limbs)
+    owner = np.array([limbs if b.owner == PLATFORM else b.owner for b in bodies], dtype=int)
+    ja = np.array([b.joint_count for b in bodies], dtype=int)
+    links = np.array([b.link_index for b in bodies], dtype=int)
+    mask = (np.arange(6)[None, :] < ja[:, None]).astype(float)  # (B, 6): the first j_a joints
+    J = np.concatenate([config.J_all, np.broadcast_to(np.eye(6), (n, 1, 6, 6))], axis=1)[:, owner]
+    P = np.concatenate([config.P_all, config.W_invT_A[:, None]], axis=1)[:, owner]
+    rates = np.concatenate([motion.rates_all, motion.platform_twist_K[:, None]], axis=1)[:, owner]
+    accelerations = np.concatenate([motion.accelerations_all, motion.platform_accelerator_K[:, None]], axis=1)[:, owner]
+    terms = np.concatenate([motion.terms_all, np.zeros((n, 1, 7, 6))], axis=1)[:, owner, ja]
+    R_LK = np.swapaxes(config.link_R[:, links], -1, -2)
+    Ad = adjoint(R_LK, _mv(R_LK, config.reference_K[:, None, :] - config.link_p[:, links]))
+    twist_K = _mv(J, rates * mask)
+    accelerator_K = _mv(J, accelerations * mask) + terms
+    T = Ad @ (J @ (P * mask[:, :, None]))
+    return Ad, _mv(Ad, twist_K), _mv(Ad, accelerator_K), T
+
+
 __all__ = [
+    "body_screws", "chain_twists_stacked", "condition_numbers", "GRAM_CONDITION_LIMIT",
     "MAX_CONDITION_NUMBER", "NEARBY_OFFSET", "MatrixSingularityError", "check_home", "description_error",
     "Configuration", "Motion", "chain_twists", "hessian", "hessian_terms", "configuration",
     "motion_from_task", "motion_from_joints", "body_adjoint", "partial_screws", "body_motion",

@@ -25,7 +25,7 @@ import numpy as np
 
 from ..errors import WorkspaceError
 from ..trajectory import TaskSamples
-from .algebra import skew
+from .algebra import cross, skew
 from .chains import ScrewModel
 from .task import POSITION, check_task_poses, task_rate_rows, task_residuals
 
@@ -103,14 +103,6 @@ def joint_axes(model: ScrewModel, R: np.ndarray, p: np.ndarray) -> tuple[np.ndar
     rows = model.rows
     axes = (R[:, rows.joint_child] @ rows.joint_axis[..., None])[..., 0]
     return axes, p[:, rows.joint_child]
-
-
-def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``a x b`` of (..., 3) arrays (broadcast), by components: ``np.cross`` without its axis
-    moves, for the small batched vectors of this solver."""
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
 def rotation_vectors(R: np.ndarray) -> np.ndarray:

@@ -122,10 +122,12 @@ def _self_stress(model: ScrewModel, config: Configuration) -> tuple[list[np.ndar
 
 
 def joint_reactions(model: ScrewModel, config: Configuration, joint_forces: np.ndarray, loads: list[BodyLoad],
-                    time_s: np.ndarray) -> JointReactions:
-    """Every real joint's reaction (steps 1-3 of the module docstring) along the samples."""
+                    time_s: np.ndarray, limb_w: list[np.ndarray] | None = None) -> JointReactions:
+    """Every real joint's reaction (steps 1-3 of the module docstring) along the samples;
+    ``limb_w``: :func:`limb_wrenches` of the same arguments when already computed."""
     desc = model.description
-    limb_w = limb_wrenches(model, config, joint_forces, loads)
+    if limb_w is None:
+        limb_w = limb_wrenches(model, config, joint_forces, loads)
     n = joint_forces.shape[0]
     at_chain: list[np.ndarray] = []  # (N, real_count, 6) about A in K' per limb
     for li, limb in enumerate(model.limbs):

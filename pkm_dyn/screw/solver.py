@@ -9,6 +9,7 @@ dynamics). Every step is batched over the samples. No module here imports pinocc
 """
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -19,14 +20,14 @@ from ..finite import require_finite
 from ..joint_reactions import JointReactions
 from ..results import ForceSeries, Progress
 from ..trajectory import TaskSamples
-from .chains import ScrewModel, compile_description
-from .dynamics import PaperAssumptions, dynamic_bodies, generalized_forces, gravity_wrench, inertial_wrench
+from .chains import Body, ScrewModel, compile_description
+from .dynamics import PaperAssumptions, dynamic_bodies, generalized_forces_stacked, gravity_wrenches, inertial_wrench
 from .indeterminacy import owner_indeterminacy, sample_configuration
-from .kinematics import MAX_CONDITION_NUMBER, Configuration, Motion, body_adjoint, body_motion, check_home, \
-    configuration, motion_from_joints, motion_from_task, partial_screws
+from .kinematics import MAX_CONDITION_NUMBER, Configuration, Motion, body_screws, check_home, configuration, \
+    motion_from_joints, motion_from_task
 from .loads import external_wrench_A_K
 from .reactions import BodyLoad, joint_reactions, limb_wrenches, platform_residual
-from .position import position_residuals, solve_positions, velocity_residuals
+from .position import position_analysis, residual_maxima, velocity_residuals
 
 
 @dataclass(frozen=True)
@@ -111,48 +112,55 @@ class ScrewResult:
         return float(max(values))
 
 
-def _dynamics(model: ScrewModel, config: Configuration, motion: Motion, assumptions: PaperAssumptions,
-              time_s: np.ndarray, description: Description, task: TaskSamples | None) -> ScrewResult:
-    # an overflow (a mass of 1e300 under a gravity of 1e308) is not left to a RuntimeWarning:
-    # each body's results are checked right below and an inf or NaN is a NonFiniteError that
-    # names the body, the sample and its time
-    with np.errstate(over="ignore", invalid="ignore"):
-        return _dynamics_checked(model, config, motion, assumptions, time_s, description, task)
+class _Stages:
+    """Wall seconds per stage (``time.perf_counter``) added into a caller's dict, or nothing."""
+
+    def __init__(self, seconds: dict[str, float] | None) -> None:
+        self.seconds = seconds
+        self.name = ""
+        self.start = 0.0
+
+    def __call__(self, name: str) -> "_Stages":
+        self.name = name
+        return self
+
+    def __enter__(self) -> "_Stages":
+        self.start = time.perf_counter()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self.seconds is not None:
+            self.seconds[self.name] = self.seconds.get(self.name, 0.0) + (time.perf_counter() - self.start)
 
 
-def _dynamics_checked(model: ScrewModel, config: Configuration, motion: Motion, assumptions: PaperAssumptions,
-                      time_s: np.ndarray, description: Description, task: TaskSamples | None) -> ScrewResult:
-    count = time_s.shape[0]
+@dataclass(frozen=True)
+class _BodyKinematics:
+    """Every kept body's screws, stacked over the bodies (B) in the order of ``bodies``: the
+    adjoint ``Ad`` K' -> K^L (N, B, 6, 6), twist and accelerator in K^L (N, B, 6) and partial
+    screws ``T`` (N, B, 6, 6) (Eqs. 2-5)."""
+
+    bodies: tuple[Body, ...]
+    inertias: np.ndarray
+    adjoint: np.ndarray
+    twist_L: np.ndarray
+    accelerator_L: np.ndarray
+    partial_screws: np.ndarray
+
+
+def _body_kinematics(model: ScrewModel, config: Configuration, motion: Motion,
+                     assumptions: PaperAssumptions) -> _BodyKinematics:
+    """Eqs. (2)-(5) for every kept body at once (:func:`.kinematics.body_screws`)."""
     bodies, inertias = dynamic_bodies(model, assumptions)
-    screws, wrenches, twists, accelerators, loads = [], [], [], [], []
-    for body, inertia in zip(bodies, inertias):
-        twist_L, accelerator_L = body_motion(model, config, motion, body)
-        wrench_L = inertial_wrench(inertia, twist_L, accelerator_L) + gravity_wrench(
-            body, config.link_R[:, body.link_index], description.gravity_m_s2)
-        require_finite(twist_L, time_s, f"body {body.link!r}: its twist")
-        require_finite(accelerator_L, time_s, f"body {body.link!r}: its accelerator")
-        require_finite(wrench_L, time_s, f"body {body.link!r} (mass {body.mass_kg:.6g} kg): its inertial + gravity "
-                                         "wrench (Eqs. 6-7)")
-        screws.append(partial_screws(model, config, body))
-        wrenches.append(wrench_L)
-        twists.append(twist_L)
-        accelerators.append(accelerator_L)
-        loads.append(BodyLoad(body, body_adjoint(model, config, body), wrench_L))
-    F = generalized_forces(count, screws, wrenches)
-    # Eq. (8) with the process wrench's virtual work: T_p = W^-T A in K'
-    external = external_wrench_A_K(model, config, time_s)
-    F -= np.einsum("nik,ni->nk", config.W_invT_A, external)
-    require_finite(F, time_s, "the generalized forces F = (F_a; F_c) (Eq. 10)")
-    joint_forces = F.copy()  # what the joints transmit: F_a less the armature term
-    limb_w = limb_wrenches(model, config, joint_forces, loads)
-    reactions = joint_reactions(model, config, joint_forces, loads, time_s)
-    balance = np.abs(platform_residual(model, limb_w, loads, external)).max(axis=1)
-    require_finite(reactions.wrench_K, time_s, "the joint reactions")
-    f = model.dof
-    if not assumptions.neglect_armature:
-        F[:, :f] += model.armature * motion.qddot[:, :f]
-    require_finite(F, time_s, "the generalized forces F = (F_a; F_c) with the armature (Eq. 10)")
+    Ad, twist_L, accelerator_L, T = body_screws(model, config, motion, bodies)
+    return _BodyKinematics(bodies, inertias, Ad, twist_L, accelerator_L, T)
 
+
+def _kinematic_checks(model: ScrewModel, config: Configuration, motion: Motion, task: TaskSamples | None
+                      ) -> dict[str, np.ndarray]:
+    """Tree joint rates and accelerations and the position / velocity residual checks of
+    :class:`ScrewResult`."""
+    count = config.W.shape[0]
+    f = model.dof
     n = len(model.joint_names)
     rates, accelerations = np.zeros((count, n)), np.zeros((count, n))
     filled = np.zeros(n, dtype=bool)
@@ -162,16 +170,70 @@ def _dynamics_checked(model: ScrewModel, config: Configuration, motion: Motion, 
                 rates[:, cj.tree_index] = motion.limb_rates[li][:, ci]
                 accelerations[:, cj.tree_index] = motion.limb_accelerations[li][:, ci]
                 filled[cj.tree_index] = True
-    link_indices = [b.link_index for b in bodies]
-    q = config.joint_positions
+    placements = (config.link_R, config.link_p)
     if task is None:
-        closure_residual, task_residual = position_residuals(model, q, np.zeros((count, f)))
+        closure_residual, _ = residual_maxima(model, *placements, np.zeros((count, f)))
         task_residual = np.full(count, np.nan)
     else:
-        closure_residual, task_residual = position_residuals(model, q, task.position)
-    closure_velocity, task_velocity = velocity_residuals(model, q, rates, None if task is None else task.velocity)
-    constraint_twist = np.abs(np.einsum("nik,ni->nk", config.W[:, :, f:], motion.platform_twist_K)).max(
-        axis=1, initial=0.0)
+        closure_residual, task_residual = residual_maxima(model, *placements, task.position)
+    closure_velocity, task_velocity = velocity_residuals(model, config.joint_positions, rates,
+                                                         None if task is None else task.velocity, placements)
+    constraint_twist = np.abs((np.swapaxes(config.W[:, :, f:], -1, -2) @ motion.platform_twist_K[..., None])[..., 0]
+                              ).max(axis=1, initial=0.0)
+    return dict(joint_velocities=rates, joint_accelerations=accelerations, closure_residual=closure_residual,
+                task_residual_m=task_residual, closure_velocity_residual=closure_velocity,
+                task_velocity_residual=task_velocity, constraint_twist_residual=constraint_twist)
+
+
+def _dynamics(model: ScrewModel, config: Configuration, motion: Motion, kin: _BodyKinematics,
+              checks: dict[str, np.ndarray], assumptions: PaperAssumptions, time_s: np.ndarray,
+              description: Description) -> ScrewResult:
+    # an overflow (a mass of 1e300 under a gravity of 1e308) is not left to a RuntimeWarning:
+    # each body's results are checked right below and an inf or NaN is a NonFiniteError that
+    # names the body, the sample and its time
+    with np.errstate(over="ignore", invalid="ignore"):
+        return _dynamics_checked(model, config, motion, kin, checks, assumptions, time_s, description)
+
+
+def _require_finite_bodies(kin: _BodyKinematics, wrench_L: np.ndarray, time_s: np.ndarray) -> None:
+    """The per-body finiteness checks, body by body as they are named (only when one fails)."""
+    if np.isfinite(kin.twist_L).all() and np.isfinite(kin.accelerator_L).all() and np.isfinite(wrench_L).all():
+        return
+    for b, body in enumerate(kin.bodies):
+        require_finite(kin.twist_L[:, b], time_s, f"body {body.link!r}: its twist")
+        require_finite(kin.accelerator_L[:, b], time_s, f"body {body.link!r}: its accelerator")
+        require_finite(wrench_L[:, b], time_s, f"body {body.link!r} (mass {body.mass_kg:.6g} kg): its inertial + "
+                                               "gravity wrench (Eqs. 6-7)")
+
+
+def _dynamics_checked(model: ScrewModel, config: Configuration, motion: Motion, kin: _BodyKinematics,
+                      checks: dict[str, np.ndarray], assumptions: PaperAssumptions, time_s: np.ndarray,
+                      description: Description) -> ScrewResult:
+    count = time_s.shape[0]
+    bodies = kin.bodies
+    link_indices = [b.link_index for b in bodies]
+    masses = np.array([b.mass_kg for b in bodies], dtype=float)
+    coms = np.array([b.com_m for b in bodies], dtype=float).reshape(-1, 3)
+    # Eqs. (6)-(7), every body at once: (N, B, 6) in each body's frame K^L
+    wrench_L = inertial_wrench(kin.inertias, kin.twist_L, kin.accelerator_L) + gravity_wrenches(
+        masses, coms, config.link_R[:, link_indices], description.gravity_m_s2)
+    _require_finite_bodies(kin, wrench_L, time_s)
+    F = generalized_forces_stacked(kin.partial_screws, wrench_L)
+    # Eq. (8) with the process wrench's virtual work: T_p = W^-T A in K'
+    external = external_wrench_A_K(model, config, time_s)
+    F -= (np.swapaxes(config.W_invT_A, -1, -2) @ external[..., None])[..., 0]
+    require_finite(F, time_s, "the generalized forces F = (F_a; F_c) (Eq. 10)")
+    joint_forces = F.copy()  # what the joints transmit: F_a less the armature term
+    loads = [BodyLoad(body, kin.adjoint[:, b], wrench_L[:, b]) for b, body in enumerate(bodies)]
+    limb_w = limb_wrenches(model, config, joint_forces, loads)
+    reactions = joint_reactions(model, config, joint_forces, loads, time_s, limb_w)
+    balance = np.abs(platform_residual(model, limb_w, loads, external)).max(axis=1)
+    require_finite(reactions.wrench_K, time_s, "the joint reactions")
+    f = model.dof
+    if not assumptions.neglect_armature:
+        F[:, :f] += model.armature * motion.qddot[:, :f]
+    require_finite(F, time_s, "the generalized forces F = (F_a; F_c) with the armature (Eq. 10)")
+
     indeterminacy = owner_indeterminacy(model, sample_configuration(config))
     forces = ForceSeries(
         solver="screw", mechanism=description.name, time_s=np.asarray(time_s, dtype=float), F_a=F[:, :f],
@@ -181,25 +243,22 @@ def _dynamics_checked(model: ScrewModel, config: Configuration, motion: Motion, 
     )
     return ScrewResult(
         forces=forces, assumptions=assumptions, joint_names=model.joint_names, joint_positions=config.joint_positions,
-        joint_velocities=rates, joint_accelerations=accelerations, qdot=motion.qdot, qddot=motion.qddot,
+        qdot=motion.qdot, qddot=motion.qddot,
         platform_twist_K=motion.platform_twist_K, platform_accelerator_K=motion.platform_accelerator_K,
         limb_names=tuple(limb.name for limb in model.limbs), condition_W=config.condition_W,
         condition_J=config.condition_J, condition_task=config.condition_task,
         body_names=tuple(b.link for b in bodies),
-        body_twists_L=np.stack(twists, axis=1) if twists else np.zeros((count, 0, 6)),
-        body_accelerators_L=np.stack(accelerators, axis=1) if accelerators else np.zeros((count, 0, 6)),
+        body_twists_L=kin.twist_L, body_accelerators_L=kin.accelerator_L,
         body_R_K=config.link_R[:, link_indices], body_p_K=config.link_p[:, link_indices],
-        closure_residual=closure_residual, task_residual_m=task_residual, closure_velocity_residual=closure_velocity,
-        task_velocity_residual=task_velocity, constraint_twist_residual=constraint_twist,
         reactions=reactions, external_wrench_A_K=external, limb_wrenches_A_K=np.stack(limb_w, axis=1),
         platform_balance_residual=balance,
-        indeterminate_constraints=indeterminacy.constraints, indeterminacy_note=indeterminacy.note,
+        indeterminate_constraints=indeterminacy.constraints, indeterminacy_note=indeterminacy.note, **checks,
     )
 
 
 def solve(description: Description, samples: TaskSamples, *, assumptions: PaperAssumptions = PaperAssumptions.none(),
           progress: Progress | None = None, max_condition_number: float = MAX_CONDITION_NUMBER,
-          model: ScrewModel | None = None) -> ScrewResult:
+          model: ScrewModel | None = None, stage_seconds: dict[str, float] | None = None) -> ScrewResult:
     r"""Actuation forces F_a and constraint intensities F_c along ``samples`` (Eqs. 1-10).
 
     Args:
@@ -209,6 +268,12 @@ def solve(description: Description, samples: TaskSamples, *, assumptions: PaperA
         progress: called as ``progress(done, total)`` while the samples are solved.
         max_condition_number: bound on the condition numbers of ``J_i``, ``W`` and the task matrix.
         model: a precompiled ``compile_description(description)`` to reuse.
+        stage_seconds: when given, the wall seconds (``time.perf_counter``) spent in each stage
+            are added to its keys (``dict[key] = dict.get(key, 0.0) + seconds``): ``"positions"``
+            (the position analysis), ``"kinematics"`` (the home check, ``J_i``, ``W``, ``A``,
+            ``P_i``, twists, accelerators and partial screws, Eqs. 1-5, and the residual checks),
+            ``"dynamics"`` (Eqs. 6-10, F_c, the joint reactions, the balance check, the
+            indeterminacy analysis). The results do not depend on it.
 
     Raises:
         DescriptionError: ``J_i``, ``W`` or the task matrix is singular already at the
@@ -219,17 +284,25 @@ def solve(description: Description, samples: TaskSamples, *, assumptions: PaperA
         NonFiniteError: an intermediate result (a body's wrench, F) overflowed (sample, time,
             body). Every sample error names the description's sidecar file.
     """
+    stage = _Stages(stage_seconds)
     model = model if model is not None else compile_description(description)
-    check_home(model, max_condition_number)
+    with stage("kinematics"):
+        check_home(model, max_condition_number)
     try:
         for name in ("position", "velocity", "acceleration"):
             require_finite(getattr(samples, name), samples.time_s, f"the task {name}")
-        q = solve_positions(model, samples, progress=progress)
-        config = configuration(model, q, samples.time_s, max_condition_number)
-        motion = motion_from_task(model, config, samples.velocity, samples.acceleration)
-        require_finite(motion.platform_twist_K, samples.time_s, "the platform twist $t (Eq. 1)")
-        require_finite(motion.platform_accelerator_K, samples.time_s, "the platform accelerator Acc (Eq. 1)")
-        result = _dynamics(model, config, motion, assumptions, samples.time_s, description, samples)
+        with stage("positions"):
+            solution = position_analysis(model, samples, progress=progress)
+        with stage("kinematics"):
+            config = configuration(model, solution.q, samples.time_s, max_condition_number,
+                                   placements=(solution.link_R, solution.link_p))
+            motion = motion_from_task(model, config, samples.velocity, samples.acceleration)
+            require_finite(motion.platform_twist_K, samples.time_s, "the platform twist $t (Eq. 1)")
+            require_finite(motion.platform_accelerator_K, samples.time_s, "the platform accelerator Acc (Eq. 1)")
+            kin = _body_kinematics(model, config, motion, assumptions)
+            checks = _kinematic_checks(model, config, motion, samples)
+        with stage("dynamics"):
+            result = _dynamics(model, config, motion, kin, checks, assumptions, samples.time_s, description)
     except SampleError as error:
         raise error.located(description.sidecar_path) from None
     if progress is not None:
@@ -258,7 +331,9 @@ def solve_joint_state(description: Description, positions: np.ndarray, velocitie
     try:
         config = configuration(model, q, times, max_condition_number, use_task=False)
         motion = motion_from_joints(model, config, np.atleast_2d(velocities), np.atleast_2d(accelerations))
-        return _dynamics(model, config, motion, assumptions, times, description, None)
+        kin = _body_kinematics(model, config, motion, assumptions)
+        checks = _kinematic_checks(model, config, motion, None)
+        return _dynamics(model, config, motion, kin, checks, assumptions, times, description)
     except SampleError as error:
         raise error.located(description.sidecar_path) from None
 
