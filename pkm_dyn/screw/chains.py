@@ -117,6 +117,8 @@ class TreeLevel:
         origin_R (k, 3, 3), origin_p (k, 3): the parent joints' URDF origins.
         axis_cross, axis_cross2 (r, 3, 3): ``R_origin [s x]`` and ``R_origin [s x]^2`` of the
             revolute links (Rodrigues); prismatic_axis (s, 3): the prismatic axes in the child frame.
+        rotated, plain: positions within ``links`` of the other (fixed or prismatic) links whose
+            origin rotation is not / is exactly the identity (``R = R_parent`` for the latter).
     """
 
     links: np.ndarray
@@ -130,6 +132,8 @@ class TreeLevel:
     axis_cross: np.ndarray
     axis_cross2: np.ndarray
     prismatic_axis: np.ndarray
+    rotated: np.ndarray
+    plain: np.ndarray
 
 
 def tree_levels(link_parent: np.ndarray, link_joint: np.ndarray, joint_is_prismatic: np.ndarray,
@@ -146,12 +150,15 @@ def tree_levels(link_parent: np.ndarray, link_joint: np.ndarray, joint_is_prisma
         moving = joints >= 0
         revolute = np.flatnonzero(moving & ~joint_is_prismatic[np.maximum(joints, 0)])
         prismatic = np.flatnonzero(moving & joint_is_prismatic[np.maximum(joints, 0)])
+        other = np.setdiff1d(np.arange(len(links)), revolute)
+        identity = np.array([np.array_equal(origin_R[links[k]], np.eye(3)) for k in other], dtype=bool)
         levels.append(TreeLevel(
             links=_frozen(links), parents=_frozen(link_parent[links]), revolute=_frozen(revolute),
             revolute_joints=_frozen(joints[revolute]), prismatic=_frozen(prismatic),
             prismatic_joints=_frozen(joints[prismatic]), origin_R=_frozen(origin_R[links]),
             origin_p=_frozen(origin_p[links]), axis_cross=_frozen(axis_cross[links[revolute]]),
             axis_cross2=_frozen(axis_cross2[links[revolute]]), prismatic_axis=_frozen(axis_local[links[prismatic]]),
+            rotated=_frozen(other[~identity]), plain=_frozen(other[identity]),
         ))
     return tuple(levels)
 

@@ -82,16 +82,24 @@ def link_placements(model: ScrewModel, q: np.ndarray) -> tuple[np.ndarray, np.nd
     p[:, 0] = 0.0
     for level in model.levels:
         Rp = R[:, level.parents]
-        local = np.broadcast_to(level.origin_R, Rp.shape)
-        if level.revolute.size:
-            angle = q[:, level.revolute_joints][..., None, None]
-            local = local.copy()
-            local[:, level.revolute] = (level.origin_R[level.revolute] + np.sin(angle) * level.axis_cross
-                                        + (1.0 - np.cos(angle)) * level.axis_cross2)
-        Rk = Rp @ local
-        pk = p[:, level.parents] + (Rp @ level.origin_p[..., None])[..., 0]
+        if level.plain.size == len(level.links):
+            Rk = Rp
+        else:
+            Rk = np.empty_like(Rp)
+            if level.revolute.size:
+                angle = q[:, level.revolute_joints][..., None, None]
+                local = (level.origin_R[level.revolute] + np.sin(angle) * level.axis_cross
+                         + (1.0 - np.cos(angle)) * level.axis_cross2)
+                Rk[:, level.revolute] = Rp[:, level.revolute] @ local
+            if level.rotated.size:
+                Rk[:, level.rotated] = Rp[:, level.rotated] @ level.origin_R[level.rotated]
+            if level.plain.size:
+                Rk[:, level.plain] = Rp[:, level.plain]
+        o = level.origin_p
+        pk = p[:, level.parents] + (Rp[..., 0] * o[:, 0, None] + Rp[..., 1] * o[:, 1, None] + Rp[..., 2] * o[:, 2, None])
         if level.prismatic.size:
-            axis = (Rk[:, level.prismatic] @ level.prismatic_axis[..., None])[..., 0]
+            Rs, s = Rk[:, level.prismatic], level.prismatic_axis
+            axis = Rs[..., 0] * s[:, 0, None] + Rs[..., 1] * s[:, 1, None] + Rs[..., 2] * s[:, 2, None]
             pk[:, level.prismatic] += axis * q[:, level.prismatic_joints, None]
         R[:, level.links] = Rk
         p[:, level.links] = pk
