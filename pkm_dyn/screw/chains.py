@@ -23,7 +23,7 @@ import numpy as np
 
 from ..description import Description, depth_first_joints
 from .algebra import skew
-from .task import TaskRows, compile_tasks
+from .task import POSITION, TaskRows, compile_tasks
 
 ChainKind = Literal["tree", "cut", "virtual"]
 
@@ -179,6 +179,14 @@ class ResidualRows:
         revolute_mask, prismatic_mask (u, n): 1.0 where a revolute / prismatic joint moves the
             row link, else 0.0.
         joint_child (n,): the child link of each moving joint; joint_axis (n, 3) its axis there.
+        pair_link, pair_joint (E,): the (row link position, joint) pairs where the joint moves
+            the row link, the only non-zero Jacobian blocks; pair_prismatic (E,) the joint's type.
+        closure_cells_a, closure_cells_b (c, n): the pair of (frame1 / frame2 of closure c,
+            joint j), or E (a zero block) where the joint does not move the frame; weld_cells_a,
+            weld_cells_b (w, n) the same for the weld closures; task_cells (f, n) for the task frames.
+        linear_rows (3E, m n): the closure point rows and position task rows of the Jacobian
+            (flattened row-major) as a linear map of the pairs' linear blocks (flattened (E, 3)):
+            +1 / -1 for a closure's frames, the axis for a position task; zero for the rest.
     """
 
     row_links: np.ndarray
@@ -193,10 +201,20 @@ class ResidualRows:
     prismatic_mask: np.ndarray
     joint_child: np.ndarray
     joint_axis: np.ndarray
+    pair_link: np.ndarray
+    pair_joint: np.ndarray
+    pair_prismatic: np.ndarray
+    closure_cells_a: np.ndarray
+    closure_cells_b: np.ndarray
+    weld_cells_a: np.ndarray
+    weld_cells_b: np.ndarray
+    task_cells: np.ndarray
+    linear_rows: np.ndarray
 
 
 def residual_rows(closures: tuple[tuple[str, int, int, str], ...], task_links: np.ndarray, moved_by: np.ndarray,
-                  joint_is_prismatic: np.ndarray, link_joint: np.ndarray, axis_local: np.ndarray) -> ResidualRows:
+                  joint_is_prismatic: np.ndarray, link_joint: np.ndarray, axis_local: np.ndarray,
+                  task_kinds: np.ndarray, task_axes: np.ndarray) -> ResidualRows:
     """Compile :class:`ResidualRows` from the tree and the closures and task frames."""
     row_links = sorted({i for _, a, b, _ in closures for i in (a, b)} | {int(k) for k in task_links})
     where = {link: u for u, link in enumerate(row_links)}
@@ -215,6 +233,26 @@ def residual_rows(closures: tuple[tuple[str, int, int, str], ...], task_links: n
     for k, j in enumerate(link_joint):
         if j >= 0:
             joint_child[j] = k
+    pair_link, pair_joint = np.nonzero(moved)
+    E = len(pair_link)
+    pair_of = np.full((len(row_links), n), E, dtype=int)
+    pair_of[pair_link, pair_joint] = np.arange(E)
+    closure_a = [where[a] for _, a, _, _ in closures]
+    closure_b = [where[b] for _, _, b, _ in closures]
+    task_u = [where[int(k)] for k in task_links]
+    m = row + len(task_links)
+    linear_rows = np.zeros((E, 3, m, n))
+    for c in range(len(closures)):
+        for j in range(n):
+            for sign, pair in ((1.0, pair_of[closure_a[c], j]), (-1.0, pair_of[closure_b[c], j])):
+                if pair < E:
+                    for comp in range(3):
+                        linear_rows[pair, comp, point_rows[c][comp], j] += sign
+    for k, u in enumerate(task_u):
+        if task_kinds[k] == POSITION:
+            for j in range(n):
+                if pair_of[u, j] < E:
+                    linear_rows[pair_of[u, j], :, row + k, j] = task_axes[k]
     return ResidualRows(
         row_links=_frozen(links), closure_a=_frozen(np.array([where[a] for _, a, _, _ in closures], dtype=int)),
         closure_b=_frozen(np.array([where[b] for _, _, b, _ in closures], dtype=int)),
@@ -224,6 +262,13 @@ def residual_rows(closures: tuple[tuple[str, int, int, str], ...], task_links: n
         count=row + len(task_links), revolute_mask=_frozen((moved & ~joint_is_prismatic[None, :]).astype(float)),
         prismatic_mask=_frozen((moved & joint_is_prismatic[None, :]).astype(float)),
         joint_child=_frozen(joint_child), joint_axis=_frozen(axis_local[joint_child]),
+        pair_link=_frozen(pair_link), pair_joint=_frozen(pair_joint),
+        pair_prismatic=_frozen(joint_is_prismatic[pair_joint]),
+        closure_cells_a=_frozen(pair_of[closure_a].reshape(-1, n)), closure_cells_b=_frozen(pair_of[closure_b].reshape(-1, n)),
+        weld_cells_a=_frozen(pair_of[[closure_a[c] for c in weld]].reshape(-1, n)),
+        weld_cells_b=_frozen(pair_of[[closure_b[c] for c in weld]].reshape(-1, n)),
+        task_cells=_frozen(pair_of[task_u].reshape(-1, n)),
+        linear_rows=_frozen(linear_rows.reshape(3 * E, m * n)),
     )
 
 
@@ -323,6 +368,7 @@ def compile_description(description: Description) -> ScrewModel:
     )
     task_links = np.array([index[t.frame] for t in desc.task_coordinates], dtype=int)
     task_axes = np.array([t.axis_K for t in desc.task_coordinates], dtype=float).reshape(-1, 3)
+    tasks = compile_tasks(desc, index)
 
     limbs: list[LimbChain] = []
     actuated_at: dict[str, tuple[int, int]] = {}
@@ -398,7 +444,7 @@ def compile_description(description: Description) -> ScrewModel:
         closures=closures,
         task_links=_frozen(task_links),
         task_axes_K=_frozen(task_axes),
-        tasks=compile_tasks(desc, index),
+        tasks=tasks,
         limbs=tuple(limbs),
         bodies=tuple(bodies),
         actuated=tuple(actuated_at[name] for name in desc.actuated_joints),
@@ -406,7 +452,8 @@ def compile_description(description: Description) -> ScrewModel:
         armature=_frozen(np.array([desc.armature.get(name, 0.0) for name in desc.actuated_joints], dtype=float)),
         levels=tree_levels(link_parent, link_joint, joint_is_prismatic, origin_R, origin_p, axis_local, axis_cross,
                            axis_cross2),
-        rows=residual_rows(closures, task_links, moved_by, joint_is_prismatic, link_joint, axis_local),
+        rows=residual_rows(closures, task_links, moved_by, joint_is_prismatic, link_joint, axis_local, tasks.kinds,
+                           tasks.axes),
     )
 
 

@@ -109,8 +109,9 @@ def link_placements(model: ScrewModel, q: np.ndarray) -> tuple[np.ndarray, np.nd
 def joint_axes(model: ScrewModel, R: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Axis in K (N, n, 3) and a point of it in K (N, n, 3) [m] of every moving tree joint."""
     rows = model.rows
-    axes = (R[:, rows.joint_child] @ rows.joint_axis[..., None])[..., 0]
-    return axes, p[:, rows.joint_child]
+    Rc, s = np.take(R, rows.joint_child, axis=1), rows.joint_axis
+    axes = Rc[..., 0] * s[:, 0, None] + Rc[..., 1] * s[:, 1, None] + Rc[..., 2] * s[:, 2, None]
+    return axes, np.take(p, rows.joint_child, axis=1)
 
 
 def rotation_vectors(R: np.ndarray) -> np.ndarray:
@@ -164,38 +165,39 @@ def residual_jacobian(model: ScrewModel, R: np.ndarray, p: np.ndarray) -> np.nda
     """d(residuals)/dq (N, m, n). Rotation rows use ``R_1^T (w_2 - w_1)``, exact at a closed weld
     (the Newton iterate converges to one).
 
-    A row link u moves with revolute joint j (axis a_j through point r_j) at ``a_j x (p_u - r_j)
-    = -[p_u x] a_j - a_j x r_j`` (one batched 3x3 product for all joints) and turns at ``a_j``;
-    a prismatic joint moves it at ``a_j``.
+    Only the (row link, joint) pairs where the joint moves the link are evaluated
+    (``ScrewModel.rows``): a revolute joint (axis a through r) moves the link's origin p at
+    ``a x (p - r)`` and turns it at ``a``, a prismatic joint moves it at ``a``; the closure point
+    rows and position task rows are one product with the constant ``rows.linear_rows``.
     """
     rows = model.rows
     count = R.shape[0]
+    n = len(model.joint_names)
     axes, points = joint_axes(model, R, p)
-    A = np.swapaxes(axes, 1, 2)[:, None]  # (N, 1, 3, n)
-    moment = np.swapaxes(cross(axes, points), 1, 2)[:, None]  # (N, 1, 3, n): a_j x r_j
-    linear = skew(p[:, rows.row_links]) @ A  # (N, u, 3, n): [p_u x] a_j
-    linear += moment
-    linear *= -rows.revolute_mask[None, :, None, :]
-    if rows.prismatic_mask.any():
-        linear += A * rows.prismatic_mask[None, :, None, :]
-    out = np.empty((count, rows.count, A.shape[-1]))
-    if rows.point_rows.size:
-        out[:, rows.point_rows] = linear[:, rows.closure_a] - linear[:, rows.closure_b]
+    a = np.take(axes, rows.pair_joint, axis=1)  # (N, E, 3)
+    lever = np.take(p, rows.row_links[rows.pair_link], axis=1) - np.take(points, rows.pair_joint, axis=1)
+    linear = cross(a, lever)
+    if rows.pair_prismatic.any():
+        linear[:, rows.pair_prismatic] = a[:, rows.pair_prismatic]
+    out = (linear.reshape(count, -1) @ rows.linear_rows).reshape(count, rows.count, n)
     angular_tasks = bool(np.any(model.tasks.kinds != POSITION))
     if rows.weld.size or angular_tasks:
-        angular = A * rows.revolute_mask[None, :, None, :]  # (N, u, 3, n)
+        E = rows.pair_link.size
+        angular = np.zeros((count, E + 1, 3))  # entry E: the zero block
+        angular[:, :E] = a * ~rows.pair_prismatic[:, None]
     if rows.weld.size:
-        a, b = rows.closure_a[rows.weld], rows.closure_b[rows.weld]
-        R_a = R[:, rows.row_links[a]]
-        out[:, rows.weld_rows] = np.swapaxes(R_a, -1, -2) @ (angular[:, b] - angular[:, a])
-    f = model.tasks.count
-    if f:
+        R_a = R[:, rows.row_links[rows.closure_a[rows.weld]]]
+        turn = np.swapaxes(angular[:, rows.weld_cells_b] - angular[:, rows.weld_cells_a], -1, -2)  # (N, w, 3, n)
+        out[:, rows.weld_rows] = np.swapaxes(R_a, -1, -2) @ turn
+    if angular_tasks:
+        f = model.tasks.count
         lin, ang = task_rate_rows(model.tasks, R)
-        task = rows.task_row_links
-        block = (lin[:, :, None, :] @ linear[:, task])[:, :, 0]
-        if angular_tasks:
-            block += (ang[:, :, None, :] @ angular[:, task])[:, :, 0]
-        out[:, rows.count - f:] = block
+        angle = model.tasks.kinds != POSITION
+        linear_ext = np.concatenate([linear, np.zeros((count, 1, 3))], axis=1)
+        cells = rows.task_cells[angle]
+        out[:, (rows.count - f) + np.flatnonzero(angle)] = (
+            (linear_ext[:, cells] * lin[:, angle, None, :]).sum(axis=-1)
+            + (angular[:, cells] * ang[:, angle, None, :]).sum(axis=-1))
     return out
 
 
