@@ -81,22 +81,28 @@ def link_placements(model: ScrewModel, q: np.ndarray) -> tuple[np.ndarray, np.nd
     R[:, 0] = np.eye(3)
     p[:, 0] = 0.0
     for level in model.levels:
-        Rp = R[:, level.parents]
+        Rp = np.take(R, level.parents, axis=1)
+        if level.revolute.size:
+            angle = q[:, level.revolute_joints][..., None, None]
+            local = (level.origin_R[level.revolute] + np.sin(angle) * level.axis_cross
+                     + (1.0 - np.cos(angle)) * level.axis_cross2)
         if level.plain.size == len(level.links):
             Rk = Rp
+        elif level.revolute.size == len(level.links):
+            Rk = Rp @ local
         else:
             Rk = np.empty_like(Rp)
             if level.revolute.size:
-                angle = q[:, level.revolute_joints][..., None, None]
-                local = (level.origin_R[level.revolute] + np.sin(angle) * level.axis_cross
-                         + (1.0 - np.cos(angle)) * level.axis_cross2)
                 Rk[:, level.revolute] = Rp[:, level.revolute] @ local
             if level.rotated.size:
                 Rk[:, level.rotated] = Rp[:, level.rotated] @ level.origin_R[level.rotated]
             if level.plain.size:
                 Rk[:, level.plain] = Rp[:, level.plain]
+        pk = np.take(p, level.parents, axis=1)
         o = level.origin_p
-        pk = p[:, level.parents] + (Rp[..., 0] * o[:, 0, None] + Rp[..., 1] * o[:, 1, None] + Rp[..., 2] * o[:, 2, None])
+        for c in range(3):
+            if o[:, c].any():
+                pk += Rp[..., c] * o[:, c, None]
         if level.prismatic.size:
             Rs, s = Rk[:, level.prismatic], level.prismatic_axis
             axis = Rs[..., 0] * s[:, 0, None] + Rs[..., 1] * s[:, 1, None] + Rs[..., 2] * s[:, 2, None]
@@ -230,11 +236,32 @@ def least_squares(J: np.ndarray, r: np.ndarray, limit: float = np.inf) -> np.nda
     return x
 
 
+#: Samples per block of the batched Newton: each sample's iteration is independent of the
+#: others, and blocks of a few hundred keep the per-iteration arrays in cache (about twice as
+#: fast per sample as one block of 10,000) while the per-call overhead stays small.
+NEWTON_BLOCK = 512
+
+
 def _newton(model: ScrewModel, q: np.ndarray, task_m: np.ndarray, *, placements: bool = False
             ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | tuple[np.ndarray, np.ndarray, np.ndarray, tuple]:
-    """Newton from ``q`` (N, n) toward ``task_m`` (N, f), batched; returns (q, converged (N,),
-    largest residual (N,)), and with ``placements`` also ``(R, p)`` of the converged samples
-    (from the iteration that accepted them; other samples' entries are unset)."""
+    """Newton from ``q`` (N, n) toward ``task_m`` (N, f), batched (in blocks of
+    ``NEWTON_BLOCK`` samples); returns (q, converged (N,), largest residual (N,)), and with
+    ``placements`` also ``(R, p)`` of the converged samples (from the iteration that accepted
+    them; other samples' entries are unset)."""
+    count = q.shape[0]
+    if count <= NEWTON_BLOCK:
+        return _newton_block(model, q, task_m, placements=placements)
+    parts = [_newton_block(model, q[k:k + NEWTON_BLOCK], task_m[k:k + NEWTON_BLOCK], placements=placements)
+             for k in range(0, count, NEWTON_BLOCK)]
+    out = tuple(np.concatenate([part[i] for part in parts]) for i in range(3))
+    if placements:
+        return out + (tuple(np.concatenate([part[3][i] for part in parts]) for i in range(2)),)
+    return out
+
+
+def _newton_block(model: ScrewModel, q: np.ndarray, task_m: np.ndarray, *, placements: bool = False
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | tuple[np.ndarray, np.ndarray, np.ndarray, tuple]:
+    """:func:`_newton` on one block of samples."""
     q = np.array(q, dtype=float)
     n = q.shape[0]
     converged = np.zeros(n, dtype=bool)
