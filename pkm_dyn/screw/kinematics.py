@@ -184,12 +184,27 @@ def hessian_terms(jacobian: np.ndarray, rates: np.ndarray) -> np.ndarray:
     Entry 6 is the full ``thetadot^T H thetadot`` of Eq. (1); entry ``j_a`` is the
     ``thetadot_a^T H_a thetadot_a`` of a body moved by the first ``j_a`` joints (Eq. 2).
     """
-    twists = np.swapaxes(jacobian, -1, -2)  # (N, 6, 6): joint, component
-    weighted = rates[..., None] * twists
-    before = np.cumsum(weighted, axis=-2) - weighted  # twist of the body carrying joint l's axis
-    terms = rates[..., None] * lie_bracket(before, twists)
-    cumulative = np.cumsum(terms, axis=-2)
-    return np.concatenate([np.zeros_like(cumulative[..., :1, :]), cumulative], axis=-2)
+    # joint- and component-major copies, contiguous over the samples: J[k, c] (...)
+    J = np.ascontiguousarray(np.moveaxis(np.asarray(jacobian, dtype=float), (-1, -2), (0, 1)))
+    r = np.ascontiguousarray(np.moveaxis(np.asarray(rates, dtype=float), -1, 0))
+    n = J.shape[0]
+    out = np.zeros((n + 1, 6) + J.shape[2:])
+    before = np.zeros((6,) + J.shape[2:])  # twist of the body carrying joint k's axis
+    for k in range(1, n):
+        before += J[k - 1] * r[k - 1]
+        v0, v1, v2, w0, w1, w2 = J[k]
+        b0, b1, b2, c0, c1, c2 = before  # (b; c) = (v; w) of ``before``
+        # rate * [before, $k] = rate * (c x v + b x w; c x w)
+        term = out[k + 1]
+        term[0] = c1 * v2 - c2 * v1 + b1 * w2 - b2 * w1
+        term[1] = c2 * v0 - c0 * v2 + b2 * w0 - b0 * w2
+        term[2] = c0 * v1 - c1 * v0 + b0 * w1 - b1 * w0
+        term[3] = c1 * w2 - c2 * w1
+        term[4] = c2 * w0 - c0 * w2
+        term[5] = c0 * w1 - c1 * w0
+        term *= r[k]
+        term += out[k]
+    return np.moveaxis(out, (0, 1), (-2, -1))
 
 
 class MatrixSingularityError(SingularityError):
