@@ -110,29 +110,49 @@ def _mv(matrix: np.ndarray, vector: np.ndarray) -> np.ndarray:
     return (matrix @ vector[..., None])[..., 0]
 
 
+def _rotate(R: np.ndarray, vectors: np.ndarray) -> list[np.ndarray]:
+    """Components ``[(R v)_0, (R v)_1, (R v)_2]`` (each (N, M)) of constant vectors ``vectors``
+    (M, 3) rotated by component-major rotations ``R`` (3, 3, N, M), skipping zero columns."""
+    out = []
+    for i in range(3):
+        total = None
+        for j in range(3):
+            if vectors[:, j].any():
+                term = R[i, j] * vectors[:, j]
+                total = term if total is None else total + term
+        out.append(np.zeros(R.shape[2:]) if total is None else total)
+    return out
+
+
 def chain_twists_stacked(model: ScrewModel, link_R: np.ndarray, link_p: np.ndarray,
                          reference_K: np.ndarray) -> np.ndarray:
     """``J_i`` of every limb stacked (N, limbs, 6, 6): unit twists in K' of each chain's joints
-    as columns (Eq. 1), all joints of all limbs in one batched evaluation."""
+    as columns (Eq. 1): ``((r - A) x s; s)`` for a revolute joint with axis s through r,
+    ``(s; 0)`` for a prismatic one; all joints of all limbs in one batched evaluation."""
     joints = [cj for limb in model.limbs for cj in limb.joints]
     links = np.array([cj.link for cj in joints], dtype=int)
     axis_local = np.array([cj.axis_local for cj in joints], dtype=float).reshape(-1, 3)
     point_local = np.array([cj.point_local for cj in joints], dtype=float).reshape(-1, 3)
     in_base = np.array([cj.axis_in_base for cj in joints], dtype=bool)
     prismatic = np.array([cj.type == "prismatic" for cj in joints], dtype=bool)
-    R = link_R[:, links]  # (N, M, 3, 3)
-    axis = (R @ axis_local[..., None])[..., 0]
-    if in_base.any():
-        axis[:, in_base] = axis_local[in_base]
-    point = link_p[:, links] + (R @ point_local[..., None])[..., 0]
-    twists = np.empty(axis.shape[:2] + (6,))
-    twists[..., :3] = cross(point - reference_K[:, None, :], axis)
-    twists[..., 3:] = axis
-    if prismatic.any():
-        twists[:, prismatic, :3] = axis[:, prismatic]
-        twists[:, prismatic, 3:] = 0.0
     n = link_R.shape[0]
-    return np.ascontiguousarray(np.swapaxes(twists.reshape(n, len(model.limbs), 6, 6), -1, -2))
+    R = np.ascontiguousarray(np.moveaxis(np.take(link_R, links, axis=1), (2, 3), (0, 1)))  # (3, 3, N, M)
+    axis = _rotate(R, np.where(in_base[:, None], 0.0, axis_local))
+    for c in range(3):
+        if in_base.any():
+            axis[c] = np.where(in_base, axis_local[:, c], axis[c])
+    origin = np.ascontiguousarray(np.moveaxis(np.take(link_p, links, axis=1) - reference_K[:, None, :], -1, 0))
+    lever = [origin[c] + offset for c, offset in enumerate(_rotate(R, point_local))]
+    twists = np.empty((n, len(model.limbs), 6, 6))  # (N, limbs, component, joint)
+    view = twists.reshape(n, -1, 6, 6)
+    moment = [lever[1] * axis[2] - lever[2] * axis[1], lever[2] * axis[0] - lever[0] * axis[2],
+              lever[0] * axis[1] - lever[1] * axis[0]]
+    for c in range(3):
+        linear = np.where(prismatic, axis[c], moment[c]) if prismatic.any() else moment[c]
+        angular = np.where(prismatic, 0.0, axis[c]) if prismatic.any() else axis[c]
+        view[:, :, c, :] = linear.reshape(n, -1, 6)
+        view[:, :, 3 + c, :] = angular.reshape(n, -1, 6)
+    return twists
 
 
 def chain_twists(model: ScrewModel, link_R: np.ndarray, link_p: np.ndarray, reference_K: np.ndarray) -> tuple[np.ndarray, ...]:
