@@ -496,33 +496,50 @@ def body_motion(model: ScrewModel, config: Configuration, motion: Motion, body: 
     return _mv(Ad, twist), _mv(Ad, accelerator)
 
 
-def body_screws(model: ScrewModel, config: Configuration, motion: Motion, bodies: tuple[Body, ...]
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`body_adjoint`, :func:`body_motion` and :func:`partial_screws` of ``bodies`` (B) at
-    once: ``Ad`` (N, B, 6, 6), twist and accelerator in ``K^L`` (N, B, 6) and ``T`` (N, B, 6, 6)
-    (Eqs. 2-5). A platform body is treated as a limb body moved by all six "joints" of the
-    identity chain with rates ``$t``: ``T_p = Ad I W^-T A``."""
+def body_motions(model: ScrewModel, config: Configuration, motion: Motion, bodies: tuple[Body, ...]
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`body_adjoint` as ``(R, r)`` and :func:`body_motion` of ``bodies`` (B) at once:
+    ``Ad = [[R, [r x] R], [0, R]]`` with ``R = R_LK`` (N, B, 3, 3) and ``r = R_LK (A - p_L)``
+    (N, B, 3) [m], and each body's twist and accelerator in ``K^L`` (N, B, 6) (Eqs. 2-4): the
+    twist ``J_i[:, :j_a] thetadot_i[:j_a]`` of its owner's first ``j_a`` joints (``$t`` for a
+    platform body), the accelerator ``J_i[:, :j_a] thetaddot_i[:j_a] + thetadot_a^T H_a
+    thetadot_a`` (``Acc``), mapped by ``Ad`` without forming it."""
     n = config.W.shape[0]
     limbs = len(model.limbs)
     owner = np.array([limbs if b.owner == PLATFORM else b.owner for b in bodies], dtype=int)
     ja = np.array([b.joint_count for b in bodies], dtype=int)
     links = np.array([b.link_index for b in bodies], dtype=int)
-    mask = (np.arange(6)[None, :] < ja[:, None]).astype(float)  # (B, 6): the first j_a joints
-    J = np.concatenate([config.J_all, np.broadcast_to(np.eye(6), (n, 1, 6, 6))], axis=1)[:, owner]
-    P = np.concatenate([config.P_all, config.W_invT_A[:, None]], axis=1)[:, owner]
-    rates = np.concatenate([motion.rates_all, motion.platform_twist_K[:, None]], axis=1)[:, owner]
-    accelerations = np.concatenate([motion.accelerations_all, motion.platform_accelerator_K[:, None]], axis=1)[:, owner]
-    terms = np.concatenate([motion.terms_all, np.zeros((n, 1, 7, 6))], axis=1)[:, owner, ja]
-    R_LK = np.swapaxes(config.link_R[:, links], -1, -2)
-    Ad = adjoint(R_LK, _mv(R_LK, config.reference_K[:, None, :] - config.link_p[:, links]))
-    twist_K = _mv(J, rates * mask)
-    accelerator_K = _mv(J, accelerations * mask) + terms
-    T = Ad @ (J @ (P * mask[:, :, None]))
-    return Ad, _mv(Ad, twist_K), _mv(Ad, accelerator_K), T
+    # prefix sums over each chain: twist and accelerator of the body moved by the first j joints
+    twist = np.zeros((n, limbs + 1, 7, 6))
+    accelerator = np.zeros((n, limbs + 1, 7, 6))
+    for k in range(6):
+        column = config.J_all[..., k]
+        twist[:, :limbs, k + 1] = twist[:, :limbs, k] + column * motion.rates_all[..., k, None]
+        accelerator[:, :limbs, k + 1] = accelerator[:, :limbs, k] + column * motion.accelerations_all[..., k, None]
+    accelerator[:, :limbs] += motion.terms_all
+    twist[:, limbs, 6] = motion.platform_twist_K
+    accelerator[:, limbs, 6] = motion.platform_accelerator_K
+    R = np.swapaxes(np.take(config.link_R, links, axis=1), -1, -2)
+    r = _mv(R, config.reference_K[:, None, :] - np.take(config.link_p, links, axis=1))
+    return R, r, adjoint_apply(R, r, twist[:, owner, ja]), adjoint_apply(R, r, accelerator[:, owner, ja])
+
+
+def adjoint_apply(R: np.ndarray, r: np.ndarray, twist: np.ndarray) -> np.ndarray:
+    """``Ad(R, r) $`` (..., 6) without forming ``Ad``: ``(R v + r x (R w); R w)``."""
+    v, w = _mv(R, twist[..., :3]), _mv(R, twist[..., 3:])
+    return np.concatenate([v + cross(r, w), w], axis=-1)
+
+
+def adjoint_transpose_apply(R: np.ndarray, r: np.ndarray, wrench: np.ndarray) -> np.ndarray:
+    """``Ad(R, r)^T h`` (..., 6) without forming ``Ad``: ``(R^T f; R^T (m - r x f))`` for
+    ``h = (f; m)`` (a wrench in the body frame to K' about A)."""
+    Rt = np.swapaxes(R, -1, -2)
+    f, m = wrench[..., :3], wrench[..., 3:]
+    return np.concatenate([_mv(Rt, f), _mv(Rt, m - cross(r, f))], axis=-1)
 
 
 __all__ = [
-    "body_screws", "chain_twists_stacked", "condition_numbers", "GRAM_CONDITION_LIMIT",
+    "body_motions", "adjoint_apply", "adjoint_transpose_apply", "chain_twists_stacked", "condition_numbers", "GRAM_CONDITION_LIMIT",
     "MAX_CONDITION_NUMBER", "NEARBY_OFFSET", "MatrixSingularityError", "check_home", "description_error",
     "Configuration", "Motion", "chain_twists", "hessian", "hessian_terms", "configuration",
     "motion_from_task", "motion_from_joints", "body_adjoint", "partial_screws", "body_motion",

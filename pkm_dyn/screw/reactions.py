@@ -47,11 +47,11 @@ INDETERMINATE_TOL = 1e-6
 
 @dataclass(frozen=True)
 class BodyLoad:
-    """A kept body of the dynamics with its screw ``Ad_b`` (K' -> K^L, (N, 6, 6)) and its
-    inertial plus gravity wrench in ``K^L`` (N, 6) [N, N m]."""
+    """A kept body of the dynamics with its inertial plus gravity wrench in ``K^L`` (N, 6) and
+    the same wrench about A in K', ``Ad_b^T wrench_L`` (N, 6) [N, N m]."""
 
     body: Body
-    adjoint: np.ndarray
+    wrench_A: np.ndarray
     wrench_L: np.ndarray
 
 
@@ -61,28 +61,34 @@ def _mv(matrix: np.ndarray, vector: np.ndarray) -> np.ndarray:
 
 def _to_A(load: BodyLoad) -> np.ndarray:
     """The body's wrench about A in K': ``Ad^T wrench_L`` (N, 6)."""
-    return np.einsum("nji,nj->ni", load.adjoint, load.wrench_L)
+    return load.wrench_A
+
+
+def body_joint_loads(model: ScrewModel, config: Configuration, loads: list[BodyLoad]) -> np.ndarray:
+    """``sum_b B_b^T wrench_b`` per limb (N, limbs, 6): the owned bodies' wrenches on the limb's
+    joints, ``B_b^T wrench_L = J_i[:, :j_a]^T (Ad_b^T wrench_L)`` (step 1)."""
+    n = config.W.shape[0]
+    out = np.zeros((n, len(model.limbs), 6))
+    for li, _ in enumerate(model.limbs):
+        owned = [load for load in loads if load.body.owner == li]
+        if not owned:
+            continue
+        wrenches = np.stack([load.wrench_A for load in owned], axis=1)  # (N, b, 6)
+        mask = (np.arange(6)[None, :] < np.array([load.body.joint_count for load in owned])[:, None])
+        out[:, li] = ((wrenches @ config.J_all[:, li]) * mask).sum(axis=1)
+    return out
 
 
 def limb_wrenches(model: ScrewModel, config: Configuration, joint_forces: np.ndarray,
-                  loads: list[BodyLoad]) -> list[np.ndarray]:
+                  loads: list[BodyLoad], body_loads: np.ndarray | None = None) -> list[np.ndarray]:
     """``w_i`` (N, 6) per limb: the wrench limb i applies on the platform, about A in K' [N, N m],
-    from ``joint_forces`` (N, 6) = (F_a less armature; F_c) (step 1 of the module docstring)."""
-    out = []
-    for li, _ in enumerate(model.limbs):
-        J = config.jacobians[li]
-        tau = np.zeros(J.shape[:1] + (6,))
-        for k, (limb_index, chain_index) in enumerate(model.actuated + model.virtual):
-            if limb_index == li:
-                tau[:, chain_index] += joint_forces[:, k]
-        for load in loads:
-            if load.body.owner != li:
-                continue
-            ja = load.body.joint_count
-            B = load.adjoint @ J[:, :, :ja]
-            tau[:, :ja] += np.einsum("nij,ni->nj", B, load.wrench_L)
-        out.append(np.linalg.solve(np.swapaxes(J, -1, -2), tau[..., None])[..., 0])
-    return out
+    from ``joint_forces`` (N, 6) = (F_a less armature; F_c) (step 1 of the module docstring);
+    ``body_loads``: :func:`body_joint_loads` when already computed."""
+    tau = np.array(body_joint_loads(model, config, loads) if body_loads is None else body_loads)
+    for k, (limb_index, chain_index) in enumerate(model.actuated + model.virtual):
+        tau[:, limb_index, chain_index] += joint_forces[:, k]
+    w = (np.swapaxes(config.J_inv_all, -1, -2) @ tau[..., None])[..., 0]  # J_i^-T tau_i
+    return [w[:, li] for li in range(len(model.limbs))]
 
 
 def _self_stress(model: ScrewModel, config: Configuration) -> tuple[list[np.ndarray], np.ndarray] | None:
@@ -192,4 +198,5 @@ def platform_residual(model: ScrewModel, limb_w: list[np.ndarray], loads: list[B
     return total
 
 
-__all__ = ["INDETERMINATE_TOL", "BodyLoad", "limb_wrenches", "joint_reactions", "platform_residual"]
+__all__ = ["INDETERMINATE_TOL", "BodyLoad", "body_joint_loads", "limb_wrenches", "joint_reactions",
+           "platform_residual"]

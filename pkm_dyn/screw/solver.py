@@ -20,13 +20,13 @@ from ..finite import require_finite
 from ..joint_reactions import JointReactions
 from ..results import ForceSeries, Progress
 from ..trajectory import TaskSamples
-from .chains import Body, ScrewModel, compile_description
-from .dynamics import PaperAssumptions, dynamic_bodies, generalized_forces_stacked, gravity_wrenches, inertial_wrench
+from .chains import PLATFORM, Body, ScrewModel, compile_description
+from .dynamics import PaperAssumptions, dynamic_bodies, gravity_wrenches, inertial_wrench
 from .indeterminacy import owner_indeterminacy, sample_configuration
-from .kinematics import MAX_CONDITION_NUMBER, Configuration, Motion, body_screws, check_home, configuration, \
-    motion_from_joints, motion_from_task
+from .kinematics import MAX_CONDITION_NUMBER, Configuration, Motion, adjoint_transpose_apply, body_motions, \
+    check_home, configuration, motion_from_joints, motion_from_task
 from .loads import external_wrench_A_K
-from .reactions import BodyLoad, joint_reactions, limb_wrenches, platform_residual
+from .reactions import BodyLoad, body_joint_loads, joint_reactions, limb_wrenches, platform_residual
 from .position import position_analysis, residual_maxima, velocity_residuals
 
 
@@ -135,24 +135,23 @@ class _Stages:
 
 @dataclass(frozen=True)
 class _BodyKinematics:
-    """Every kept body's screws, stacked over the bodies (B) in the order of ``bodies``: the
-    adjoint ``Ad`` K' -> K^L (N, B, 6, 6), twist and accelerator in K^L (N, B, 6) and partial
-    screws ``T`` (N, B, 6, 6) (Eqs. 2-5)."""
+    """Every kept body's motion, stacked over the bodies (B) in the order of ``bodies``: the
+    adjoint K' -> K^L as ``(R_LK, r)`` (N, B, 3, 3), (N, B, 3) (:func:`.kinematics.body_motions`)
+    and the twist and accelerator in K^L (N, B, 6) (Eqs. 2-4)."""
 
     bodies: tuple[Body, ...]
     inertias: np.ndarray
-    adjoint: np.ndarray
+    R_LK: np.ndarray
+    offset_L: np.ndarray
     twist_L: np.ndarray
     accelerator_L: np.ndarray
-    partial_screws: np.ndarray
 
 
 def _body_kinematics(model: ScrewModel, config: Configuration, motion: Motion,
                      assumptions: PaperAssumptions) -> _BodyKinematics:
-    """Eqs. (2)-(5) for every kept body at once (:func:`.kinematics.body_screws`)."""
+    """Eqs. (2)-(4) for every kept body at once (:func:`.kinematics.body_motions`)."""
     bodies, inertias = dynamic_bodies(model, assumptions)
-    Ad, twist_L, accelerator_L, T = body_screws(model, config, motion, bodies)
-    return _BodyKinematics(bodies, inertias, Ad, twist_L, accelerator_L, T)
+    return _BodyKinematics(bodies, inertias, *body_motions(model, config, motion, bodies))
 
 
 def _kinematic_checks(model: ScrewModel, config: Configuration, motion: Motion, task: TaskSamples | None
@@ -218,14 +217,21 @@ def _dynamics_checked(model: ScrewModel, config: Configuration, motion: Motion, 
     wrench_L = inertial_wrench(kin.inertias, kin.twist_L, kin.accelerator_L) + gravity_wrenches(
         masses, coms, config.link_R[:, link_indices], description.gravity_m_s2)
     _require_finite_bodies(kin, wrench_L, time_s)
-    F = generalized_forces_stacked(kin.partial_screws, wrench_L)
+    wrench_A = adjoint_transpose_apply(kin.R_LK, kin.offset_L, wrench_L)  # about A in K'
+    loads = [BodyLoad(body, wrench_A[:, b], wrench_L[:, b]) for b, body in enumerate(bodies)]
+    # Eqs. (9)-(10) without forming the partial screws: T_b^T wrench_L = P_i^T (J_i[:, :j_a]^T
+    # Ad_b^T wrench_L) for a limb body, (W^-T A)^T Ad_b^T wrench_L for a platform body; summed
+    # per limb first (the limbs' joint loads, also step 1 of the reactions)
+    body_loads = body_joint_loads(model, config, loads)
+    platform = [b for b, body in enumerate(bodies) if body.owner == PLATFORM]
     # Eq. (8) with the process wrench's virtual work: T_p = W^-T A in K'
     external = external_wrench_A_K(model, config, time_s)
-    F -= (np.swapaxes(config.W_invT_A, -1, -2) @ external[..., None])[..., 0]
+    on_platform = wrench_A[:, platform].sum(axis=1) + external
+    F = -(body_loads[:, :, None, :] @ config.P_all)[:, :, 0].sum(axis=1)
+    F -= (np.swapaxes(config.W_invT_A, -1, -2) @ on_platform[..., None])[..., 0]
     require_finite(F, time_s, "the generalized forces F = (F_a; F_c) (Eq. 10)")
     joint_forces = F.copy()  # what the joints transmit: F_a less the armature term
-    loads = [BodyLoad(body, kin.adjoint[:, b], wrench_L[:, b]) for b, body in enumerate(bodies)]
-    limb_w = limb_wrenches(model, config, joint_forces, loads)
+    limb_w = limb_wrenches(model, config, joint_forces, loads, body_loads)
     reactions = joint_reactions(model, config, joint_forces, loads, time_s, limb_w)
     balance = np.abs(platform_residual(model, limb_w, loads, external)).max(axis=1)
     require_finite(reactions.wrench_K, time_s, "the joint reactions")
