@@ -34,7 +34,7 @@ import numpy as np
 
 from ..description.reaction_joints import reaction_joints
 from ..joint_reactions import JointReactions
-from .algebra import skew
+from .algebra import cross, skew
 from .chains import PLATFORM, Body, ScrewModel
 from .kinematics import Configuration
 
@@ -56,7 +56,7 @@ class BodyLoad:
 
 
 def _mv(matrix: np.ndarray, vector: np.ndarray) -> np.ndarray:
-    return np.einsum("...ij,...j->...i", matrix, vector)
+    return (matrix @ vector[..., None])[..., 0]
 
 
 def _to_A(load: BodyLoad) -> np.ndarray:
@@ -153,13 +153,12 @@ def joint_reactions(model: ScrewModel, config: Configuration, joint_forces: np.n
     joints = reaction_joints(desc)
     A = config.reference_K
     wrench_A = np.zeros((n, len(joints), 6))
-    origin = np.zeros((n, len(joints), 3))
-    R_child = np.zeros((n, len(joints), 3, 3))
+    links = np.array([closure_frames[rj.name] if rj.is_closure else model.link_index(rj.child_link)
+                      for rj in joints], dtype=int)
+    origin = np.take(config.link_p, links, axis=1)
+    R_child = np.take(config.link_R, links, axis=1)
     flagged = []
     for j, rj in enumerate(joints):
-        link = closure_frames[rj.name] if rj.is_closure else model.link_index(rj.child_link)
-        origin[:, j] = config.link_p[:, link]
-        R_child[:, j] = config.link_R[:, link]
         if rj.is_closure:
             wrench_A[:, j] = limb_w[limb_index[rj.limbs[0]]]
             contributors = [limb_index[rj.limbs[0]]]
@@ -174,9 +173,9 @@ def joint_reactions(model: ScrewModel, config: Configuration, joint_forces: np.n
             if np.abs(change_o).max(initial=0.0) > INDETERMINATE_TOL:
                 flagged.append(rj.name)
     f = wrench_A[..., :3]
-    wrench_K = np.concatenate([f, wrench_A[..., 3:] + np.cross(A[:, None, :] - origin, f)], axis=-1)
+    wrench_K = np.concatenate([f, wrench_A[..., 3:] + cross(A[:, None, :] - origin, f)], axis=-1)
     Rt = np.swapaxes(R_child, -1, -2)
-    wrench_child = np.concatenate([_mv(Rt, wrench_K[..., :3]), _mv(Rt, wrench_K[..., 3:])], axis=-1)
+    wrench_child = (Rt[:, :, None] @ wrench_K.reshape(n, -1, 2, 3, 1)).reshape(n, -1, 6)
     constraints = ()
     if stress is not None:
         dF = np.abs(stress[1]).max(axis=(0, 1))
