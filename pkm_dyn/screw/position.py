@@ -48,6 +48,11 @@ MAX_STEP = 0.5
 #: a tangent prediction to start inside Newton's basin on smooth trajectories (failing steps are
 #: halved anyway), sparse enough that the sequential pass costs little.
 COARSE_SAMPLES = 64
+#: The batched refinement first solves samples about ``REFINE_FACTOR`` times denser than the
+#: coarse ones (with their rates), then the others from Hermite guesses between those: the
+#: cubic Hermite error falls as the fourth power of the spacing, so the second round's guesses
+#: are ~4000 times closer and most samples need one Newton step instead of two.
+REFINE_FACTOR = 8
 #: Branch check: the converged step must match the trapezoid (or Hermite) prediction to this
 #: fraction of its length; a jump to another assembly branch breaks it by far more.
 BRANCH_FRACTION = 0.1
@@ -545,10 +550,18 @@ def position_analysis(model: ScrewModel, samples: TaskSamples,
     for a, b in zip(coarse[:-1], coarse[1:]):
         advance(int(a), int(b))
 
-    # --- batched refinement of the other samples from cubic Hermite guesses --------------------
-    rest = np.flatnonzero(~solved)
-    if rest.size:
-        known = np.flatnonzero(solved)
+    # --- batched refinement of the other samples from cubic Hermite guesses, in two rounds:
+    # first every stride-th sample (stride ~ coarse spacing / REFINE_FACTOR) with its rates, then
+    # the rest from Hermite guesses between those (seed errors ~REFINE_FACTOR**4 smaller: most
+    # need a single Newton step) -------------------------------------------------------------
+    rated = solved.copy()  # the Hermite anchors: solved samples whose rates qdot are known
+    stride = max(2, int(round(count / max(1, coarse.size - 1) / REFINE_FACTOR)))
+    first = np.flatnonzero(~solved)
+    for targets, anchors in ((first[first % stride == 0], True), (None, False)):
+        rest = np.flatnonzero(~solved) if targets is None else targets
+        if not rest.size:
+            continue
+        known = np.flatnonzero(rated)
         right = known[np.searchsorted(known, rest)]
         left = known[np.searchsorted(known, rest) - 1]
         h = (t[right] - t[left])[:, None]
@@ -562,10 +575,13 @@ def position_analysis(model: ScrewModel, samples: TaskSamples,
         q[accepted] = q_new[conv]
         link_R[accepted], link_p[accepted], placed[accepted] = R_new[conv], p_new[conv], True
         solved[accepted] = True
-        for k in rest[~conv]:  # rare: track sequentially from the previous sample
-            if not solved[k - 1] or not np.any(qdot[k - 1]):
-                qdot[k - 1] = joint_rates_from_task(model, q[k - 1][None, :], xdot[k - 1][None, :])[0]
-            advance(int(k - 1), int(k))
+        if anchors and accepted.size:
+            qdot[accepted] = joint_rates_from_task(model, q[accepted], xdot[accepted], (R_new[conv], p_new[conv]))
+            rated[accepted] = True
+    for k in np.flatnonzero(~solved):  # rare: track sequentially from the previous sample
+        if not solved[k - 1] or not np.any(qdot[k - 1]):
+            qdot[k - 1] = joint_rates_from_task(model, q[k - 1][None, :], xdot[k - 1][None, :])[0]
+        advance(int(k - 1), int(k))
 
     missing = np.flatnonzero(~placed)  # the first sample, continuation targets: placed here
     if missing.size:
@@ -581,6 +597,6 @@ __all__ = [
     "link_placements", "joint_axes", "cross", "residuals", "residual_jacobian", "rotation_vectors", "least_squares",
     "joint_rates_from_task", "solve_positions", "position_analysis", "PositionSolution", "residual_maxima",
     "position_residuals", "velocity_residuals", "check_residuals", "check_joint_limits",
-    "RESIDUAL_TOL", "STEP_TOL", "MAX_ITERATIONS", "MAX_STEP", "COARSE_SAMPLES", "MAX_BISECTIONS",
+    "RESIDUAL_TOL", "STEP_TOL", "MAX_ITERATIONS", "MAX_STEP", "COARSE_SAMPLES", "REFINE_FACTOR", "MAX_BISECTIONS",
     "JOINT_LIMIT_TOLERANCE",
 ]
