@@ -16,7 +16,7 @@ Nothing here is specific to a mechanism: the TriMule is data.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
@@ -134,6 +134,22 @@ class TreeLevel:
     prismatic_axis: np.ndarray
     rotated: np.ndarray
     plain: np.ndarray
+    #: the components (0, 1, 2) in which some origin offset of this level is non-zero
+    offset_components: tuple[int, ...] = ()
+    #: this level's revolute links in the model-wide revolute stack (:class:`RevoluteStack`)
+    revolute_slice: slice = field(default_factory=lambda: slice(0, 0))
+
+
+@dataclass(frozen=True)
+class RevoluteStack:
+    """Every revolute link of the tree, level by level (``TreeLevel.revolute_slice``): joint
+    indices (r,) and ``R_origin``, ``R_origin [s x]``, ``R_origin [s x]^2`` (r, 3, 3), so that
+    all local rotations ``R_origin R_axis(q)`` (Rodrigues) come from one batched expression."""
+
+    joints: np.ndarray
+    origin_R: np.ndarray
+    axis_cross: np.ndarray
+    axis_cross2: np.ndarray
 
 
 def tree_levels(link_parent: np.ndarray, link_joint: np.ndarray, joint_is_prismatic: np.ndarray,
@@ -152,6 +168,7 @@ def tree_levels(link_parent: np.ndarray, link_joint: np.ndarray, joint_is_prisma
         prismatic = np.flatnonzero(moving & joint_is_prismatic[np.maximum(joints, 0)])
         other = np.setdiff1d(np.arange(len(links)), revolute)
         identity = np.array([np.array_equal(origin_R[links[k]], np.eye(3)) for k in other], dtype=bool)
+        start = sum(len(level.revolute) for level in levels)
         levels.append(TreeLevel(
             links=_frozen(links), parents=_frozen(link_parent[links]), revolute=_frozen(revolute),
             revolute_joints=_frozen(joints[revolute]), prismatic=_frozen(prismatic),
@@ -159,8 +176,25 @@ def tree_levels(link_parent: np.ndarray, link_joint: np.ndarray, joint_is_prisma
             origin_p=_frozen(origin_p[links]), axis_cross=_frozen(axis_cross[links[revolute]]),
             axis_cross2=_frozen(axis_cross2[links[revolute]]), prismatic_axis=_frozen(axis_local[links[prismatic]]),
             rotated=_frozen(other[~identity]), plain=_frozen(other[identity]),
+            offset_components=tuple(c for c in range(3) if origin_p[links, c].any()),
+            revolute_slice=slice(start, start + len(revolute)),
         ))
     return tuple(levels)
+
+
+def revolute_stack(levels: tuple[TreeLevel, ...]) -> RevoluteStack:
+    """The levels' revolute links stacked in level order (:class:`RevoluteStack`)."""
+    def cat(name: str, shape: tuple[int, ...]) -> np.ndarray:
+        parts = [getattr(level, name) for level in levels]
+        return _frozen(np.concatenate(parts) if parts else np.zeros(shape))
+
+    return RevoluteStack(
+        joints=_frozen(np.concatenate([level.revolute_joints for level in levels]).astype(int) if levels
+                       else np.zeros(0, dtype=int)),
+        origin_R=_frozen(np.concatenate([level.origin_R[level.revolute] for level in levels]) if levels
+                         else np.zeros((0, 3, 3))),
+        axis_cross=cat("axis_cross", (0, 3, 3)), axis_cross2=cat("axis_cross2", (0, 3, 3)),
+    )
 
 
 @dataclass(frozen=True)
@@ -210,6 +244,11 @@ class ResidualRows:
     weld_cells_b: np.ndarray
     task_cells: np.ndarray
     linear_rows: np.ndarray
+    #: ``row_links[pair_link]``: the link of each pair
+    pair_row_link: np.ndarray
+    #: any pair's joint prismatic; any task coordinate an angle
+    any_prismatic: bool
+    angular_tasks: bool
 
 
 def residual_rows(closures: tuple[tuple[str, int, int, str], ...], task_links: np.ndarray, moved_by: np.ndarray,
@@ -269,6 +308,8 @@ def residual_rows(closures: tuple[tuple[str, int, int, str], ...], task_links: n
         weld_cells_b=_frozen(pair_of[[closure_b[c] for c in weld]].reshape(-1, n)),
         task_cells=_frozen(pair_of[task_u].reshape(-1, n)),
         linear_rows=_frozen(linear_rows.reshape(3 * E, m * n)),
+        pair_row_link=_frozen(links[pair_link]), any_prismatic=bool(joint_is_prismatic[pair_joint].any()),
+        angular_tasks=bool(np.any(task_kinds != POSITION)),
     )
 
 
@@ -318,6 +359,8 @@ class ScrewModel:
     levels: tuple[TreeLevel, ...] = ()
     #: the residual rows of the position analysis (:func:`residual_rows`)
     rows: ResidualRows | None = None
+    #: every revolute link's Rodrigues terms, stacked (:func:`revolute_stack`)
+    revolutes: RevoluteStack | None = None
 
     def link_index(self, name: str) -> int:
         return self.link_names.index(name)
@@ -426,6 +469,8 @@ def compile_description(description: Description) -> ScrewModel:
                            joint_count=6, mass_kg=float(payload.mass_kg), com_m=payload.com_m,
                            inertia_com_kg_m2=payload.inertia_com_kg_m2, s_joint_body=False, active_limb=False))
 
+    levels = tree_levels(link_parent, link_joint, joint_is_prismatic, origin_R, origin_p, axis_local, axis_cross,
+                         axis_cross2)
     return ScrewModel(
         description=desc,
         joint_names=joint_names,
@@ -450,8 +495,7 @@ def compile_description(description: Description) -> ScrewModel:
         actuated=tuple(actuated_at[name] for name in desc.actuated_joints),
         virtual=tuple(virtual_at[vj.name] for _, vj in desc.virtual_joints),
         armature=_frozen(np.array([desc.armature.get(name, 0.0) for name in desc.actuated_joints], dtype=float)),
-        levels=tree_levels(link_parent, link_joint, joint_is_prismatic, origin_R, origin_p, axis_local, axis_cross,
-                           axis_cross2),
+        levels=levels, revolutes=revolute_stack(levels),
         rows=residual_rows(closures, task_links, moved_by, joint_is_prismatic, link_joint, axis_local, tasks.kinds,
                            tasks.axes),
     )

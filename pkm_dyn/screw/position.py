@@ -69,6 +69,10 @@ MAX_BISECTIONS = 10
 JOINT_LIMIT_TOLERANCE = 1e-9
 
 
+_EYE3 = np.eye(3)
+_EYE3.setflags(write=False)
+
+
 def link_placements(model: ScrewModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Rotation ``R_K_link`` (N, L, 3, 3) and origin ``p_link`` in K (N, L, 3) [m] of every link
     for tree joint positions ``q`` (N, n) in ``joint_order`` [rad, m].
@@ -83,14 +87,16 @@ def link_placements(model: ScrewModel, q: np.ndarray) -> tuple[np.ndarray, np.nd
     n_links = len(model.link_names)
     R = np.empty((n, n_links, 3, 3))
     p = np.empty((n, n_links, 3))
-    R[:, 0] = np.eye(3)
+    R[:, 0] = _EYE3
     p[:, 0] = 0.0
+    rev = model.revolutes
+    if rev.joints.size:  # every revolute link's R_origin R_axis(q), at once
+        angle = q.take(rev.joints, axis=1)[..., None, None]
+        local_all = rev.origin_R + np.sin(angle) * rev.axis_cross + (1.0 - np.cos(angle)) * rev.axis_cross2
     for level in model.levels:
-        Rp = np.take(R, level.parents, axis=1)
+        Rp = R.take(level.parents, axis=1)
         if level.revolute.size:
-            angle = q[:, level.revolute_joints][..., None, None]
-            local = (level.origin_R[level.revolute] + np.sin(angle) * level.axis_cross
-                     + (1.0 - np.cos(angle)) * level.axis_cross2)
+            local = local_all[:, level.revolute_slice]
         if level.plain.size == len(level.links):
             Rk = Rp
         elif level.revolute.size == len(level.links):
@@ -103,11 +109,10 @@ def link_placements(model: ScrewModel, q: np.ndarray) -> tuple[np.ndarray, np.nd
                 Rk[:, level.rotated] = Rp[:, level.rotated] @ level.origin_R[level.rotated]
             if level.plain.size:
                 Rk[:, level.plain] = Rp[:, level.plain]
-        pk = np.take(p, level.parents, axis=1)
+        pk = p.take(level.parents, axis=1)
         o = level.origin_p
-        for c in range(3):
-            if o[:, c].any():
-                pk += Rp[..., c] * o[:, c, None]
+        for c in level.offset_components:
+            pk += Rp[..., c] * o[:, c, None]
         if level.prismatic.size:
             Rs, s = Rk[:, level.prismatic], level.prismatic_axis
             axis = Rs[..., 0] * s[:, 0, None] + Rs[..., 1] * s[:, 1, None] + Rs[..., 2] * s[:, 2, None]
@@ -120,9 +125,9 @@ def link_placements(model: ScrewModel, q: np.ndarray) -> tuple[np.ndarray, np.nd
 def joint_axes(model: ScrewModel, R: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Axis in K (N, n, 3) and a point of it in K (N, n, 3) [m] of every moving tree joint."""
     rows = model.rows
-    Rc, s = np.take(R, rows.joint_child, axis=1), rows.joint_axis
+    Rc, s = R.take(rows.joint_child, axis=1), rows.joint_axis
     axes = Rc[..., 0] * s[:, 0, None] + Rc[..., 1] * s[:, 1, None] + Rc[..., 2] * s[:, 2, None]
-    return axes, np.take(p, rows.joint_child, axis=1)
+    return axes, p.take(rows.joint_child, axis=1)
 
 
 def rotation_vectors(R: np.ndarray) -> np.ndarray:
@@ -185,13 +190,13 @@ def residual_jacobian(model: ScrewModel, R: np.ndarray, p: np.ndarray) -> np.nda
     count = R.shape[0]
     n = len(model.joint_names)
     axes, points = joint_axes(model, R, p)
-    a = np.take(axes, rows.pair_joint, axis=1)  # (N, E, 3)
-    lever = np.take(p, rows.row_links[rows.pair_link], axis=1) - np.take(points, rows.pair_joint, axis=1)
+    a = axes.take(rows.pair_joint, axis=1)  # (N, E, 3)
+    lever = p.take(rows.pair_row_link, axis=1) - points.take(rows.pair_joint, axis=1)
     linear = cross(a, lever)
-    if rows.pair_prismatic.any():
+    if rows.any_prismatic:
         linear[:, rows.pair_prismatic] = a[:, rows.pair_prismatic]
     out = (linear.reshape(count, -1) @ rows.linear_rows).reshape(count, rows.count, n)
-    angular_tasks = bool(np.any(model.tasks.kinds != POSITION))
+    angular_tasks = rows.angular_tasks
     if rows.weld.size or angular_tasks:
         E = rows.pair_link.size
         angular = np.zeros((count, E + 1, 3))  # entry E: the zero block
