@@ -505,23 +505,25 @@ def body_motions(model: ScrewModel, config: Configuration, motion: Motion, bodie
     platform body), the accelerator ``J_i[:, :j_a] thetaddot_i[:j_a] + thetadot_a^T H_a
     thetadot_a`` (``Acc``), mapped by ``Ad`` without forming it."""
     n = config.W.shape[0]
-    limbs = len(model.limbs)
-    owner = np.array([limbs if b.owner == PLATFORM else b.owner for b in bodies], dtype=int)
-    ja = np.array([b.joint_count for b in bodies], dtype=int)
     links = np.array([b.link_index for b in bodies], dtype=int)
-    # prefix sums over each chain: twist and accelerator of the body moved by the first j joints
-    twist = np.zeros((n, limbs + 1, 7, 6))
-    accelerator = np.zeros((n, limbs + 1, 7, 6))
-    for k in range(6):
-        column = config.J_all[..., k]
-        twist[:, :limbs, k + 1] = twist[:, :limbs, k] + column * motion.rates_all[..., k, None]
-        accelerator[:, :limbs, k + 1] = accelerator[:, :limbs, k] + column * motion.accelerations_all[..., k, None]
-    accelerator[:, :limbs] += motion.terms_all
-    twist[:, limbs, 6] = motion.platform_twist_K
-    accelerator[:, limbs, 6] = motion.platform_accelerator_K
-    R = np.swapaxes(np.take(config.link_R, links, axis=1), -1, -2)
-    r = _mv(R, config.reference_K[:, None, :] - np.take(config.link_p, links, axis=1))
-    return R, r, adjoint_apply(R, r, twist[:, owner, ja]), adjoint_apply(R, r, accelerator[:, owner, ja])
+    twist_K = np.empty((n, len(bodies), 6))
+    accelerator_K = np.empty((n, len(bodies), 6))
+    platform = [k for k, b in enumerate(bodies) if b.owner == PLATFORM]
+    twist_K[:, platform] = motion.platform_twist_K[:, None, :]
+    accelerator_K[:, platform] = motion.platform_accelerator_K[:, None, :]
+    for li in range(len(model.limbs)):
+        owned = [k for k, b in enumerate(bodies) if b.owner == li]
+        if not owned:
+            continue
+        ja = np.array([bodies[k].joint_count for k in owned], dtype=int)
+        mask = (np.arange(6)[:, None] < ja[None, :]).astype(float)  # (6 joints, b): the first j_a joints
+        J = config.J_all[:, li]
+        twist_K[:, owned] = np.swapaxes(J @ (motion.rates_all[:, li, :, None] * mask), -1, -2)
+        accelerator_K[:, owned] = (np.swapaxes(J @ (motion.accelerations_all[:, li, :, None] * mask), -1, -2)
+                                   + motion.terms_all[:, li].take(ja, axis=1))
+    R = np.swapaxes(config.link_R.take(links, axis=1), -1, -2)
+    r = _mv(R, config.reference_K[:, None, :] - config.link_p.take(links, axis=1))
+    return R, r, adjoint_apply(R, r, twist_K), adjoint_apply(R, r, accelerator_K)
 
 
 def adjoint_apply(R: np.ndarray, r: np.ndarray, twist: np.ndarray) -> np.ndarray:
