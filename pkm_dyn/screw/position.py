@@ -217,15 +217,21 @@ def residual_jacobian(model: ScrewModel, R: np.ndarray, p: np.ndarray) -> np.nda
     return out
 
 
+#: A solve whose solution exceeds this many times ``|r| / |J|`` (entries' largest magnitudes) has
+#: met a condition number of that order: there LU and the pseudo-inverse (which drops singular
+#: values below ~1e-15 of the largest) may part, so the sample takes the pseudo-inverse. Every
+#: sample the solver accepts has condition numbers far below (``MAX_CONDITION_NUMBER`` = 1e8).
+AMPLIFICATION_LIMIT = 1e10
+
+
 def least_squares(J: np.ndarray, r: np.ndarray, limit: float = np.inf) -> np.ndarray:
     """``J^+ r`` (N, n) for Jacobians ``J`` (N, m, n) and right-hand sides ``r`` (N, m).
 
     A square ``J`` is solved by LU (``np.linalg.solve``), a tall one (redundant closure rows,
     full column rank) by its normal equations; both equal the pseudo-inverse's solution to
-    round-off while ``J`` is far from singular (the pseudo-inverse drops singular values only
-    below ~1e-15 of the largest). A sample whose solution is not finite or exceeds ``limit``
-    in any entry (near a singular ``J``), a batch with an exactly singular matrix, and a wide
-    ``J`` use ``np.linalg.pinv`` instead, as before.
+    round-off while ``J`` is far from singular. A sample whose solution is not finite, exceeds
+    ``limit`` in any entry or ``AMPLIFICATION_LIMIT |r| / |J|`` (near a singular ``J``), a batch
+    holding an exactly singular matrix, and a wide ``J`` use ``np.linalg.pinv`` instead, as before.
     """
     m, n = J.shape[-2:]
     x = None
@@ -238,9 +244,12 @@ def least_squares(J: np.ndarray, r: np.ndarray, limit: float = np.inf) -> np.nda
                 x = np.linalg.solve(Jt @ J, Jt @ r[..., None])[..., 0]
         except np.linalg.LinAlgError:
             x = None
-    if x is None:
-        return (np.linalg.pinv(J) @ r[..., None])[..., 0]
-    bad = ~(np.abs(x).max(axis=-1, initial=0.0) <= limit) & np.isfinite(J).all(axis=(-1, -2))
+        if x is None:
+            return (np.linalg.pinv(J) @ r[..., None])[..., 0]
+        size = np.abs(x).max(axis=-1, initial=0.0)
+        amplified = size * np.abs(J).max(axis=(-1, -2), initial=0.0) > AMPLIFICATION_LIMIT * np.abs(r).max(
+            axis=-1, initial=0.0)
+        bad = (~(size <= limit) | amplified) & np.isfinite(J).all(axis=(-1, -2))
     if bad.any():
         x[bad] = (np.linalg.pinv(J[bad]) @ r[bad][..., None])[..., 0]
     return x
@@ -603,5 +612,5 @@ __all__ = [
     "joint_rates_from_task", "solve_positions", "position_analysis", "PositionSolution", "residual_maxima",
     "position_residuals", "velocity_residuals", "check_residuals", "check_joint_limits",
     "RESIDUAL_TOL", "STEP_TOL", "MAX_ITERATIONS", "MAX_STEP", "COARSE_SAMPLES", "REFINE_FACTOR", "MAX_BISECTIONS",
-    "JOINT_LIMIT_TOLERANCE",
+    "JOINT_LIMIT_TOLERANCE", "AMPLIFICATION_LIMIT", "NEWTON_BLOCK",
 ]

@@ -1,0 +1,151 @@
+"""The screw solver's batched building blocks against plain, independent references: forward
+kinematics against the description's own transform chain, the residual Jacobian against central
+differences, the least-squares Newton step against the pseudo-inverse, condition numbers against
+``np.linalg.cond``; and the stage timings of :func:`pkm_dyn.screw.solve`, blocks of the batched
+Newton and many samples (both refinement rounds) against the closed-form TriMule inverse kinematics.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pkm_dyn.description import link_placements as description_placements
+from pkm_dyn.description import load_description
+from pkm_dyn.screw import compile_description, solve
+from pkm_dyn.screw import position
+from pkm_dyn.screw.kinematics import GRAM_CONDITION_LIMIT, condition_numbers
+from pkm_dyn.screw.position import least_squares, link_placements, residual_jacobian, residuals, solve_positions
+from pkm_dyn.trajectory import description_samples
+
+from .test_screw_position import _check_closed_form
+
+REPO = Path(__file__).resolve().parent.parent
+SPECS = sorted(REPO.glob("urdf/*/*.yaml"))
+IDS = [f"{p.parent.name}/{p.stem}" for p in SPECS]
+
+
+@pytest.mark.parametrize("spec", SPECS, ids=IDS)
+def test_link_placements_match_the_description_transforms(spec: Path) -> None:
+    """Every link's pose from the batched, depth-grouped forward kinematics equals the
+    description's link-by-link 4x4 chain (``origin @ joint motion``) at seeded random joint
+    positions: both are exact to round-off, ~1e-15 for metre-sized links."""
+    description = load_description(spec)
+    model = compile_description(description)
+    rng = np.random.default_rng(7)
+    q = description.home_vector() + rng.uniform(-0.3, 0.3, (5, len(model.joint_names)))
+    R, p = link_placements(model, q)
+    for k in range(q.shape[0]):
+        expected = description_placements(description.base_link, description.joints,
+                                          dict(zip(model.joint_names, q[k])))
+        for index, link in enumerate(model.link_names):
+            np.testing.assert_allclose(R[k, index], expected[link][:3, :3], rtol=0, atol=1e-13, err_msg=link)
+            np.testing.assert_allclose(p[k, index], expected[link][:3, 3], rtol=0, atol=1e-13, err_msg=link)
+
+
+@pytest.mark.parametrize("spec", SPECS, ids=IDS)
+def test_residual_jacobian_matches_central_differences(spec: Path) -> None:
+    """d(residuals)/dq from the (row link, joint) pairs against central differences of the
+    residuals at solved (closed) configurations, where the weld rotation rows are exact. Step
+    1e-6 rad/m: truncation ~h^2 ~1e-12, round-off ~1e-16 / h ~1e-10; 1e-7 of the largest entry
+    leaves room for both and catches any wrong sign, lever or missing joint (entries ~0.1-1)."""
+    description = load_description(spec)
+    model = compile_description(description)
+    samples = description_samples(description, samples=5)
+    q = solve(description, samples, model=model).joint_positions
+    R, p = link_placements(model, q)
+    J = residual_jacobian(model, R, p)
+    h = 1e-6
+    numeric = np.empty_like(J)
+    for j in range(q.shape[1]):
+        step = np.zeros_like(q)
+        step[:, j] = h
+        plus = residuals(model, *link_placements(model, q + step), samples.position)
+        minus = residuals(model, *link_placements(model, q - step), samples.position)
+        numeric[:, :, j] = (plus - minus) / (2 * h)
+    scale = np.abs(J).max()
+    assert np.abs(J - numeric).max() <= 1e-7 * scale, np.abs(J - numeric).max() / scale
+
+
+def test_least_squares_step_is_the_pseudo_inverse_solution() -> None:
+    """Square (LU), tall with redundant rows (normal equations), a numerically singular matrix
+    (its solution amplifies r ~1e16 times: pinv) and a near-singular one whose solution exceeds
+    the limit (pinv): all equal ``pinv(J) r`` to round-off (condition numbers <= ~1e3 here:
+    ~1e-13 relative), the fallbacks exactly, the other samples untouched."""
+    rng = np.random.default_rng(3)
+    square = rng.standard_normal((6, 5, 5)) + 3 * np.eye(5)
+    r = rng.standard_normal((6, 5))
+    np.testing.assert_allclose(least_squares(square, r), (np.linalg.pinv(square) @ r[..., None])[..., 0],
+                               rtol=0, atol=1e-12)
+    basis = rng.standard_normal((6, 4, 4)) + 3 * np.eye(4)
+    tall = np.concatenate([basis, basis[:, :2] + basis[:, 2:]], axis=1)  # rows 4, 5 repeat rows 0-3's sums
+    rhs = (tall @ rng.standard_normal((6, 4, 1)))[..., 0]  # consistent, as closures are at a solution
+    np.testing.assert_allclose(least_squares(tall, rhs), (np.linalg.pinv(tall) @ rhs[..., None])[..., 0],
+                               rtol=0, atol=1e-12)
+    singular = square.copy()
+    singular[2, 4] = singular[2, 3]
+    x = least_squares(singular, r)
+    np.testing.assert_array_equal(x[2], np.linalg.pinv(singular[2]) @ r[2])
+    np.testing.assert_array_equal(x[3:], least_squares(square[3:], r[3:]))
+    near = square.copy()
+    near[4, 4] = near[4, 3] * (1 + 1e-13)
+    x = least_squares(near, r, limit=10.0)
+    np.testing.assert_array_equal(x[4], np.linalg.pinv(near[4]) @ r[4])
+    np.testing.assert_allclose(x[:4], least_squares(square[:4], r[:4]), rtol=0, atol=0)
+
+
+@pytest.mark.parametrize("condition", [1.0, 3.0, 1e2, 0.9 * GRAM_CONDITION_LIMIT, 1e4, 1e7, 1e12])
+def test_condition_numbers_are_the_2_norm_ones(condition: float) -> None:
+    """``U diag(s) V^T`` with a prescribed spread: the Gram route (up to GRAM_CONDITION_LIMIT)
+    has relative error ~eps cond^2 <= 1e-10; beyond, the singular values of the matrix itself,
+    as ``np.linalg.cond``; a singular matrix gives inf or a huge number as ``np.linalg.cond``."""
+    rng = np.random.default_rng(int(np.log10(condition) * 10))
+    U, _ = np.linalg.qr(rng.standard_normal((8, 6, 6)))
+    V, _ = np.linalg.qr(rng.standard_normal((8, 6, 6)))
+    s = np.geomspace(condition, 1.0, 6) * rng.uniform(0.5, 2.0)
+    M = U @ (s[:, None] * np.swapaxes(V, -1, -2))
+    got = condition_numbers(M.reshape(2, 4, 6, 6)).reshape(-1)
+    np.testing.assert_allclose(got, np.linalg.cond(M), rtol=1e-9)
+    np.testing.assert_allclose(got, condition, rtol=max(1e-6, 1e-12 * condition))  # M itself carries eps cond
+    singular = M.copy()
+    singular[:, :, 5] = singular[:, :, 4]
+    assert np.all(condition_numbers(singular) > 1e14)
+
+
+def test_stage_seconds_are_filled_and_change_nothing() -> None:
+    description = load_description(REPO / "urdf" / "trimule" / "trimule.yaml")
+    model = compile_description(description)
+    samples = description_samples(description, samples=40)
+    plain = solve(description, samples, model=model)
+    seconds = {"positions": 1.0}  # added to, not replaced
+    timed = solve(description, samples, model=model, stage_seconds=seconds)
+    assert set(seconds) == {"positions", "kinematics", "dynamics"}
+    assert seconds["positions"] > 1.0 and seconds["kinematics"] > 0.0 and seconds["dynamics"] > 0.0
+    for name in ("joint_positions", "condition_W", "body_twists_L", "closure_residual"):
+        np.testing.assert_array_equal(getattr(timed, name), getattr(plain, name))
+    np.testing.assert_array_equal(timed.forces.F_a, plain.forces.F_a)
+    np.testing.assert_array_equal(timed.forces.F_c, plain.forces.F_c)
+    np.testing.assert_array_equal(timed.reactions.wrench_K, plain.reactions.wrench_K)
+
+
+@pytest.mark.parametrize("variant", ["trimule", "trimule_shared_frame"])
+def test_many_samples_match_closed_form(variant: str) -> None:
+    """2,000 samples: several Newton blocks and both refinement rounds (anchors, then one-step
+    samples), square and tall (redundant closure rows) Jacobians, against the closed form."""
+    description = load_description(REPO / "urdf" / "trimule" / f"{variant}.yaml")
+    samples = description_samples(description, samples=2000)
+    q = solve_positions(compile_description(description), samples)
+    _check_closed_form(description, q, samples.position)
+
+
+def test_newton_blocks_do_not_change_the_positions(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Each sample's Newton iteration is independent of the others': blocks of NEWTON_BLOCK
+    samples give the positions of one block of all of them, to round-off (~1e-15)."""
+    description = load_description(REPO / "urdf" / "trimule" / "trimule.yaml")
+    model = compile_description(description)
+    samples = description_samples(description, samples=1500)
+    blocked = solve_positions(model, samples)
+    monkeypatch.setattr(position, "NEWTON_BLOCK", 10**9)
+    whole = solve_positions(model, samples)
+    np.testing.assert_allclose(blocked, whole, rtol=0, atol=1e-13)
