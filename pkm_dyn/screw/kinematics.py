@@ -541,7 +541,8 @@ def adjoint_transpose_apply(R: np.ndarray, r: np.ndarray, wrench: np.ndarray) ->
 
 
 __all__ = [
-    "body_motions", "adjoint_apply", "adjoint_transpose_apply", "chain_twists_stacked", "condition_numbers", "GRAM_CONDITION_LIMIT",
+    "body_motions", "adjoint_apply", "adjoint_transpose_apply", "chain_twists_stacked", "condition_numbers",
+    "GRAM_CONDITION_LIMIT",
     "MAX_CONDITION_NUMBER", "NEARBY_OFFSET", "MatrixSingularityError", "check_home", "description_error",
     "Configuration", "Motion", "chain_twists", "hessian", "hessian_terms", "configuration",
     "motion_from_task", "motion_from_joints", "body_adjoint", "partial_screws", "body_motion",

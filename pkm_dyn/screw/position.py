@@ -427,7 +427,9 @@ def velocity_residuals(model: ScrewModel, q: np.ndarray, qdot: np.ndarray, task_
     ``d(task)/dq qdot - xdot`` (NaN when ``task_velocity`` is None), for tree joint positions
     ``q`` and rates ``qdot`` (N, n); ``placements``: ``link_placements(model, q)`` when known."""
     R, p = link_placements(model, q) if placements is None else placements
-    rows = (residual_jacobian(model, R, p) @ qdot[..., None])[..., 0]  # (N, closure rows + f)
+    blocks = [slice(k, k + NEWTON_BLOCK) for k in range(0, max(1, q.shape[0]), NEWTON_BLOCK)]
+    rows = np.concatenate([  # (N, closure rows + f), in blocks as the batched Newton
+        (residual_jacobian(model, R[b], p[b]) @ qdot[b, :, None])[..., 0] for b in blocks])
     m = rows.shape[1] - model.task_axes_K.shape[0]
     closure = np.abs(rows[:, :m]).max(axis=1, initial=0.0)
     if task_velocity is None:

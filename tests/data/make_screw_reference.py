@@ -8,7 +8,8 @@ tests/test_screw_reference.py checks the current solver against it.
 For every ``urdf/*/*.yaml``: ``REFERENCE_SAMPLES`` samples of the description's own trajectory,
 no simplifications; stored per description (key prefix ``<folder>/<stem>:``): the tree joint
 positions q [rad, m], F_a, F_c [N, N m], condition_W, condition_J, body_twists_L [m/s, rad/s]
-and the joint reactions (wrench_K [N, N m]); the last two at every ``WIDE_STRIDE``-th sample. Also the TriMule under the paper's simplifications
+and the joint reactions (wrench_K [N, N m]); the last two at every ``WIDE_STRIDE``-th sample.
+Also the TriMule under the paper's simplifications
 and through ``solve_joint_state`` (from the solved joint state), the other entry point.
 """
 from __future__ import annotations
