@@ -135,13 +135,19 @@ def joint_reactions(model: ScrewModel, config: Configuration, joint_forces: np.n
     if limb_w is None:
         limb_w = limb_wrenches(model, config, joint_forces, loads)
     n = joint_forces.shape[0]
-    at_chain: list[np.ndarray] = []  # (N, real_count, 6) about A in K' per limb
+    # every limb's chain reactions stacked (N, sum of real counts, 6) about A in K', then the limbs'
+    # wrenches w_i (the closures' reactions)
+    stacked, start = [], {}
     for li, limb in enumerate(model.limbs):
-        R = np.repeat(limb_w[li][:, None, :], limb.real_count, axis=1)
-        for load in loads:
-            if load.body.owner == li:
-                R[:, : load.body.joint_count] -= _to_A(load)[:, None, :]
-        at_chain.append(R)
+        start[li] = sum(part.shape[1] for part in stacked)
+        owned = [load for load in loads if load.body.owner == li]
+        R = np.broadcast_to(limb_w[li][:, None, :], (n, limb.real_count, 6))
+        if owned:  # R_k = w_i - sum of the owned bodies' wrenches distal to joint k (j_a > k)
+            distal = (np.arange(limb.real_count)[:, None] < np.array([ld.body.joint_count for ld in owned])[None, :])
+            R = R - distal.astype(float) @ np.stack([_to_A(load) for load in owned], axis=1)
+        stacked.append(R)
+    chain_count = sum(part.shape[1] for part in stacked)
+    stacked = np.concatenate(stacked + [np.stack(limb_w, axis=1)], axis=1)
     stress = _self_stress(model, config)
     chain_of = {name: [] for name in desc.joints}
     for li, limb in enumerate(model.limbs):
@@ -152,30 +158,31 @@ def joint_reactions(model: ScrewModel, config: Configuration, joint_forces: np.n
     limb_index = {limb.name: li for li, limb in enumerate(model.limbs)}
     joints = reaction_joints(desc)
     A = config.reference_K
-    wrench_A = np.zeros((n, len(joints), 6))
     links = np.array([closure_frames[rj.name] if rj.is_closure else model.link_index(rj.child_link)
                       for rj in joints], dtype=int)
     origin = np.take(config.link_p, links, axis=1)
     R_child = np.take(config.link_R, links, axis=1)
+    # a tree joint on several limbs' chains carries the sum of their chains' reactions
+    sources = [[chain_count + limb_index[rj.limbs[0]]] if rj.is_closure
+               else [start[li] + ci for li, ci in chain_of[rj.name]] for rj in joints]
+    wrench_A = stacked.take([where[0] for where in sources], axis=1)
+    for j, where in enumerate(sources):
+        for extra in where[1:]:
+            wrench_A[:, j] += stacked[:, extra]
     flagged = []
     for j, rj in enumerate(joints):
-        if rj.is_closure:
-            wrench_A[:, j] = limb_w[limb_index[rj.limbs[0]]]
-            contributors = [limb_index[rj.limbs[0]]]
-        else:
-            for li, ci in chain_of[rj.name]:
-                wrench_A[:, j] += at_chain[li][:, ci]
-            contributors = [li for li, _ in chain_of[rj.name]]
-        if stress is not None:
-            change = sum(stress[0][li] for li in contributors)  # (N, k, 6) about A
-            lever = skew(A - origin[:, j])[:, None]  # moment about the joint origin
-            change_o = np.concatenate([change[..., :3], change[..., 3:] + _mv(lever, change[..., :3])], axis=-1)
-            if np.abs(change_o).max(initial=0.0) > INDETERMINATE_TOL:
-                flagged.append(rj.name)
+        if stress is None:
+            break
+        contributors = ([limb_index[rj.limbs[0]]] if rj.is_closure else [li for li, _ in chain_of[rj.name]])
+        change = sum(stress[0][li] for li in contributors)  # (N, k, 6) about A
+        lever = skew(A - origin[:, j])[:, None]  # moment about the joint origin
+        change_o = np.concatenate([change[..., :3], change[..., 3:] + _mv(lever, change[..., :3])], axis=-1)
+        if np.abs(change_o).max(initial=0.0) > INDETERMINATE_TOL:
+            flagged.append(rj.name)
     f = wrench_A[..., :3]
     wrench_K = np.concatenate([f, wrench_A[..., 3:] + cross(A[:, None, :] - origin, f)], axis=-1)
-    Rt = np.swapaxes(R_child, -1, -2)
-    wrench_child = (Rt[:, :, None] @ wrench_K.reshape(n, -1, 2, 3, 1)).reshape(n, -1, 6)
+    # components in the child frame, R^T (f; m), as rows: (f^T R; m^T R)
+    wrench_child = (wrench_K.reshape(n, -1, 2, 3) @ R_child).reshape(n, -1, 6)
     constraints = ()
     if stress is not None:
         dF = np.abs(stress[1]).max(axis=(0, 1))
