@@ -531,6 +531,20 @@ def position_analysis(model: ScrewModel, samples: TaskSamples,
     qdot[0] = joint_rates_from_task(model, q[:1], xdot[:1])[0]
 
     # --- sequential pass over coarse samples, subdividing steps that fail ----------------------
+    # the accepted sample before the current one in the sequential pass: (its successor, its
+    # positions, rates and time), for the predictor
+    previous: list = [None]
+
+    def predict(a: int, dt: float) -> np.ndarray:
+        """The cubic Hermite through the last two accepted samples' ``(q, qdot)``, extrapolated
+        by ``dt`` (the tangent ``q + qdot dt`` when there is no previous sample): error O(dt^4)
+        instead of O(dt^2), one Newton iteration fewer on most coarse steps."""
+        if previous[0] is None or previous[0][0] != a:
+            return q[a] + qdot[a] * dt
+        _, q_before, qdot_before, t_before = previous[0]
+        h = t[a] - t_before
+        return _hermite(1.0 + dt / h, h, q_before, qdot_before, q[a], qdot[a])[0]
+
     def advance(a: int, b: int) -> None:
         stack = [b]
         while stack:
@@ -544,8 +558,7 @@ def position_analysis(model: ScrewModel, samples: TaskSamples,
                 q[target], qdot[target] = reached
                 ok = True
             else:
-                q_new, conv, _, at = _newton(model, (q[a] + qdot[a] * dt)[None, :], x[target][None, :],
-                                             placements=True)
+                q_new, conv, _, at = _newton(model, predict(a, dt)[None, :], x[target][None, :], placements=True)
                 ok = bool(conv[0])
                 if ok:
                     qd_new = joint_rates_from_task(model, q_new, xdot[target][None, :], at)[0]
@@ -556,6 +569,7 @@ def position_analysis(model: ScrewModel, samples: TaskSamples,
             if ok:
                 solved[target] = True
                 stack.pop()
+                previous[0] = (target, q[a].copy(), qdot[a].copy(), t[a])
                 a = target
                 if progress is not None:
                     progress(a, count)
