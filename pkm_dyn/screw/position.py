@@ -5,10 +5,12 @@ Unknowns: the positions of every moving tree joint (``Description.joint_order``)
 every closure's residual (``point``: position of ``frame1`` minus position of ``frame2`` in K
 [m]; ``weld``: that plus the rotation vector of ``R_1^T R_2`` [rad]) and every task residual
 ``value - x`` of :mod:`.task` (``axis_K . p_frame`` [m] for a position, an angle [rad] for a
-rotation or Euler coordinate, periodic angles wrapped into (-pi, pi]). Newton (least-squares steps, so redundant closure rows, as in the
-shared-frame TriMule, are fine) is tracked along the trajectory from the description's home: a
-sequential pass with a tangent predictor on a coarse subset of the samples, then a batched
-Newton refinement of every other sample from cubic Hermite guesses. Every accepted step passes
+rotation or Euler coordinate, periodic angles wrapped into (-pi, pi]). Newton (least-squares
+steps, so redundant closure rows, as in the shared-frame TriMule, are fine) is tracked along the
+trajectory from the description's home: a sequential pass on a coarse subset of the samples
+(predictor: the tangent, then the cubic Hermite through the last two accepted samples), then a
+batched Newton refinement of every other sample from cubic Hermite guesses, in two rounds
+(denser anchors with their rates first). Every accepted step passes
 a branch check against its prediction; a step that fails Newton or the check is subdivided (by
 the samples in between, or by continuation along the cubic Hermite task path between adjacent
 samples). Every sample must close to ``RESIDUAL_TOL`` and respect the URDF joint limits; a sample
