@@ -498,12 +498,13 @@ def body_motion(model: ScrewModel, config: Configuration, motion: Motion, body: 
 
 def body_motions(model: ScrewModel, config: Configuration, motion: Motion, bodies: tuple[Body, ...]
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`body_adjoint` as ``(R, r)`` and :func:`body_motion` of ``bodies`` (B) at once:
-    ``Ad = [[R, [r x] R], [0, R]]`` with ``R = R_LK`` (N, B, 3, 3) and ``r = R_LK (A - p_L)``
-    (N, B, 3) [m], and each body's twist and accelerator in ``K^L`` (N, B, 6) (Eqs. 2-4): the
-    twist ``J_i[:, :j_a] thetadot_i[:j_a]`` of its owner's first ``j_a`` joints (``$t`` for a
-    platform body), the accelerator ``J_i[:, :j_a] thetaddot_i[:j_a] + thetadot_a^T H_a
-    thetadot_a`` (``Acc``), mapped by ``Ad`` without forming it."""
+    """:func:`body_adjoint` and :func:`body_motion` of ``bodies`` (B) at once: the adjoint
+    ``Ad = [[R_LK, [r x] R_LK], [0, R_LK]]`` as the link rotations ``R_KL`` (N, B, 3, 3) and
+    ``r = R_LK (A - p_L)`` (N, B, 3) [m], and each body's twist and accelerator in ``K^L``
+    (N, B, 6) (Eqs. 2-4): the twist ``J_i[:, :j_a] thetadot_i[:j_a]`` of its owner's first
+    ``j_a`` joints (``$t`` for a platform body), the accelerator ``J_i[:, :j_a]
+    thetaddot_i[:j_a] + thetadot_a^T H_a thetadot_a`` (``Acc``), mapped by ``Ad`` without
+    forming it."""
     n = config.W.shape[0]
     links = np.array([b.link_index for b in bodies], dtype=int)
     twist_K = np.empty((n, len(bodies), 6))
@@ -521,23 +522,26 @@ def body_motions(model: ScrewModel, config: Configuration, motion: Motion, bodie
         twist_K[:, owned] = np.swapaxes(J @ (motion.rates_all[:, li, :, None] * mask), -1, -2)
         accelerator_K[:, owned] = (np.swapaxes(J @ (motion.accelerations_all[:, li, :, None] * mask), -1, -2)
                                    + motion.terms_all[:, li].take(ja, axis=1))
-    R = np.swapaxes(config.link_R.take(links, axis=1), -1, -2)
-    r = _mv(R, config.reference_K[:, None, :] - config.link_p.take(links, axis=1))
-    return R, r, adjoint_apply(R, r, twist_K), adjoint_apply(R, r, accelerator_K)
+    R_KL = config.link_R.take(links, axis=1)
+    # r = R_LK (A - p_L), as a row: (A - p_L)^T R_KL
+    r = ((config.reference_K[:, None, :] - config.link_p.take(links, axis=1))[..., None, :] @ R_KL)[..., 0, :]
+    return R_KL, r, adjoint_apply(R_KL, r, twist_K), adjoint_apply(R_KL, r, accelerator_K)
 
 
-def adjoint_apply(R: np.ndarray, r: np.ndarray, twist: np.ndarray) -> np.ndarray:
-    """``Ad(R, r) $`` (..., 6) without forming ``Ad``: ``(R v + r x (R w); R w)``."""
-    v, w = _mv(R, twist[..., :3]), _mv(R, twist[..., 3:])
-    return np.concatenate([v + cross(r, w), w], axis=-1)
+def adjoint_apply(R_KL: np.ndarray, r: np.ndarray, twist: np.ndarray) -> np.ndarray:
+    """``Ad $`` (..., 6) without forming ``Ad`` (rotation ``R_LK = R_KL^T``, offset r):
+    ``(R_LK v + r x (R_LK w); R_LK w)``, the rotations as row products ``(v^T; w^T) R_KL``."""
+    both = (twist.reshape(twist.shape[:-1] + (2, 3)) @ R_KL).reshape(twist.shape)
+    both[..., :3] += cross(r, both[..., 3:])
+    return both
 
 
-def adjoint_transpose_apply(R: np.ndarray, r: np.ndarray, wrench: np.ndarray) -> np.ndarray:
-    """``Ad(R, r)^T h`` (..., 6) without forming ``Ad``: ``(R^T f; R^T (m - r x f))`` for
-    ``h = (f; m)`` (a wrench in the body frame to K' about A)."""
-    Rt = np.swapaxes(R, -1, -2)
-    f, m = wrench[..., :3], wrench[..., 3:]
-    return np.concatenate([_mv(Rt, f), _mv(Rt, m - cross(r, f))], axis=-1)
+def adjoint_transpose_apply(R_KL: np.ndarray, r: np.ndarray, wrench: np.ndarray) -> np.ndarray:
+    """``Ad^T h`` (..., 6) without forming ``Ad`` (rotation ``R_LK = R_KL^T``, offset r):
+    ``(R_KL f; R_KL (m - r x f))`` for ``h = (f; m)`` (a wrench in the body frame to K' about A)."""
+    both = np.array(wrench, dtype=float)
+    both[..., 3:] -= cross(r, both[..., :3])
+    return (both.reshape(both.shape[:-1] + (2, 3)) @ np.swapaxes(R_KL, -1, -2)).reshape(both.shape)
 
 
 __all__ = [

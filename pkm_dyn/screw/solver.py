@@ -136,12 +136,13 @@ class _Stages:
 @dataclass(frozen=True)
 class _BodyKinematics:
     """Every kept body's motion, stacked over the bodies (B) in the order of ``bodies``: the
-    adjoint K' -> K^L as ``(R_LK, r)`` (N, B, 3, 3), (N, B, 3) (:func:`.kinematics.body_motions`)
+    adjoint K' -> K^L as the link rotations ``R_KL`` (N, B, 3, 3) and offsets ``r`` (N, B, 3)
+    (:func:`.kinematics.body_motions`)
     and the twist and accelerator in K^L (N, B, 6) (Eqs. 2-4)."""
 
     bodies: tuple[Body, ...]
     inertias: np.ndarray
-    R_LK: np.ndarray
+    R_KL: np.ndarray
     offset_L: np.ndarray
     twist_L: np.ndarray
     accelerator_L: np.ndarray
@@ -217,7 +218,7 @@ def _dynamics_checked(model: ScrewModel, config: Configuration, motion: Motion, 
     wrench_L = inertial_wrench(kin.inertias, kin.twist_L, kin.accelerator_L) + gravity_wrenches(
         masses, coms, config.link_R[:, link_indices], description.gravity_m_s2)
     _require_finite_bodies(kin, wrench_L, time_s)
-    wrench_A = adjoint_transpose_apply(kin.R_LK, kin.offset_L, wrench_L)  # about A in K'
+    wrench_A = adjoint_transpose_apply(kin.R_KL, kin.offset_L, wrench_L)  # about A in K'
     loads = [BodyLoad(body, wrench_A[:, b], wrench_L[:, b]) for b, body in enumerate(bodies)]
     # Eqs. (9)-(10) without forming the partial screws: T_b^T wrench_L = P_i^T (J_i[:, :j_a]^T
     # Ad_b^T wrench_L) for a limb body, (W^-T A)^T Ad_b^T wrench_L for a platform body; summed
