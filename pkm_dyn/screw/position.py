@@ -270,6 +270,8 @@ def _newton(model: ScrewModel, q: np.ndarray, task_m: np.ndarray, *, placements:
     ``placements`` also ``(R, p)`` of the converged samples (from the iteration that accepted
     them; other samples' entries are unset)."""
     count = q.shape[0]
+    if count == 1:
+        return _newton_one(model, q, task_m, placements=placements)
     if count <= NEWTON_BLOCK:
         return _newton_block(model, q, task_m, placements=placements)
     parts = [_newton_block(model, q[k:k + NEWTON_BLOCK], task_m[k:k + NEWTON_BLOCK], placements=placements)
@@ -278,6 +280,29 @@ def _newton(model: ScrewModel, q: np.ndarray, task_m: np.ndarray, *, placements:
     if placements:
         return out + (tuple(np.concatenate([part[3][i] for part in parts]) for i in range(2)),)
     return out
+
+
+def _newton_one(model: ScrewModel, q: np.ndarray, task_m: np.ndarray, *, placements: bool = False
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | tuple[np.ndarray, np.ndarray, np.ndarray, tuple]:
+    """:func:`_newton_block` for one sample (the sequential pass), without the batch bookkeeping:
+    the same iteration, step limit and stopping rule."""
+    q = np.array(q, dtype=float)
+    last_step, size, converged = np.inf, np.inf, False
+    for _ in range(MAX_ITERATIONS + 1):
+        R, p = link_placements(model, q)
+        r = residuals(model, R, p, task_m)
+        size = float(np.abs(r).max())
+        if last_step < STEP_TOL and size < RESIDUAL_TOL:
+            converged = True
+            break
+        step = -least_squares(residual_jacobian(model, R, p), r, MAX_STEP)
+        largest = float(np.abs(step).max())
+        if largest > MAX_STEP:
+            step *= MAX_STEP / largest
+        q += step
+        last_step = float(np.abs(step).max())
+    out = (q, np.array([converged]), np.array([size]))
+    return out + ((R, p),) if placements else out
 
 
 def _newton_block(model: ScrewModel, q: np.ndarray, task_m: np.ndarray, *, placements: bool = False
