@@ -10,7 +10,7 @@ dynamics). Every step is batched over the samples. No module here imports pinocc
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -22,12 +22,12 @@ from ..results import ForceSeries, Progress
 from ..trajectory import TaskSamples
 from .chains import PLATFORM, Body, ScrewModel, compile_description
 from .dynamics import PaperAssumptions, dynamic_bodies, gravity_wrenches, inertial_wrench
-from .indeterminacy import owner_indeterminacy, sample_configuration
+from .indeterminacy import CHECK_SAMPLES, Indeterminacy, owner_indeterminacy, sample_configuration
 from .kinematics import MAX_CONDITION_NUMBER, Configuration, Motion, adjoint_transpose_apply, body_motions, \
     check_home, configuration, motion_from_joints, motion_from_task
 from .loads import external_wrench_A_K
 from .reactions import BodyLoad, body_joint_loads, joint_reactions, limb_wrenches, platform_residual
-from .position import position_analysis, residual_maxima, velocity_residuals
+from .position import PositionSolution, position_analysis, residual_maxima, velocity_residuals
 
 
 @dataclass(frozen=True)
@@ -187,12 +187,12 @@ def _kinematic_checks(model: ScrewModel, config: Configuration, motion: Motion, 
 
 def _dynamics(model: ScrewModel, config: Configuration, motion: Motion, kin: _BodyKinematics,
               checks: dict[str, np.ndarray], assumptions: PaperAssumptions, time_s: np.ndarray,
-              description: Description) -> ScrewResult:
+              description: Description, indeterminacy: bool = True) -> ScrewResult:
     # an overflow (a mass of 1e300 under a gravity of 1e308) is not left to a RuntimeWarning:
     # each body's results are checked right below and an inf or NaN is a NonFiniteError that
     # names the body, the sample and its time
     with np.errstate(over="ignore", invalid="ignore"):
-        return _dynamics_checked(model, config, motion, kin, checks, assumptions, time_s, description)
+        return _dynamics_checked(model, config, motion, kin, checks, assumptions, time_s, description, indeterminacy)
 
 
 def _require_finite_bodies(kin: _BodyKinematics, wrench_L: np.ndarray, time_s: np.ndarray) -> None:
@@ -208,7 +208,7 @@ def _require_finite_bodies(kin: _BodyKinematics, wrench_L: np.ndarray, time_s: n
 
 def _dynamics_checked(model: ScrewModel, config: Configuration, motion: Motion, kin: _BodyKinematics,
                       checks: dict[str, np.ndarray], assumptions: PaperAssumptions, time_s: np.ndarray,
-                      description: Description) -> ScrewResult:
+                      description: Description, indeterminacy: bool = True) -> ScrewResult:
     count = time_s.shape[0]
     bodies = kin.bodies
     link_indices = [b.link_index for b in bodies]
@@ -241,7 +241,7 @@ def _dynamics_checked(model: ScrewModel, config: Configuration, motion: Motion, 
         F[:, :f] += model.armature * motion.qddot[:, :f]
     require_finite(F, time_s, "the generalized forces F = (F_a; F_c) with the armature (Eq. 10)")
 
-    indeterminacy = owner_indeterminacy(model, sample_configuration(config))
+    owners = owner_indeterminacy(model, sample_configuration(config)) if indeterminacy else None
     forces = ForceSeries(
         solver="screw", mechanism=description.name, time_s=np.asarray(time_s, dtype=float), F_a=F[:, :f],
         F_c=F[:, f:], actuator_names=tuple(description.actuated_joints),
@@ -259,8 +259,77 @@ def _dynamics_checked(model: ScrewModel, config: Configuration, motion: Motion, 
         body_R_K=config.link_R[:, link_indices], body_p_K=config.link_p[:, link_indices],
         reactions=reactions, external_wrench_A_K=external, limb_wrenches_A_K=np.stack(limb_w, axis=1),
         platform_balance_residual=balance,
-        indeterminate_constraints=indeterminacy.constraints, indeterminacy_note=indeterminacy.note, **checks,
+        indeterminate_constraints=owners.constraints if owners else (),
+        indeterminacy_note=owners.note if owners else "", **checks,
     )
+
+
+#: Samples per block of the kinematics and dynamics after the position analysis. Each sample's
+#: results are independent of the others', and blocks of about a thousand keep the batched
+#: temporaries small enough to be reused from the heap and held in cache, instead of fresh
+#: pages of memory for every (N, ...) array. A block that meets a sample error (a singular pose,
+#: an overflow) makes the whole trajectory run again as one block, which raises the error its
+#: checks find first, in their order (every sample's J_i, then W, then the task matrix, ...),
+#: naming that sample and its time, exactly as without blocks.
+BLOCK_SAMPLES = 1024
+
+
+def _after_positions(model: ScrewModel, solution: PositionSolution, samples: TaskSamples,
+                     assumptions: PaperAssumptions, description: Description, max_condition_number: float,
+                     stage: _Stages, block: int) -> ScrewResult:
+    """Eqs. (1)-(10) after the position analysis, in blocks of ``block`` samples, merged."""
+    count = samples.count
+    parts = []
+    for start in range(0, count, block):
+        part = slice(start, min(count, start + block))
+        sub = samples if block >= count else TaskSamples(
+            time_s=samples.time_s[part], position=samples.position[part], velocity=samples.velocity[part],
+            acceleration=samples.acceleration[part])
+        with stage("kinematics"):
+            config = configuration(model, solution.q[part], sub.time_s, max_condition_number,
+                                   placements=(solution.link_R[part], solution.link_p[part]))
+            motion = motion_from_task(model, config, sub.velocity, sub.acceleration)
+            require_finite(motion.platform_twist_K, sub.time_s, "the platform twist $t (Eq. 1)")
+            require_finite(motion.platform_accelerator_K, sub.time_s, "the platform accelerator Acc (Eq. 1)")
+            kin = _body_kinematics(model, config, motion, assumptions)
+            checks = _kinematic_checks(model, config, motion, sub)
+        with stage("dynamics"):
+            parts.append(_dynamics(model, config, motion, kin, checks, assumptions, sub.time_s, description,
+                                   indeterminacy=block >= count))
+    if len(parts) == 1:
+        return parts[0]
+    with stage("dynamics"):
+        # the indeterminacy criterion at its evenly spaced samples of the whole trajectory
+        index = np.unique(np.linspace(0, count - 1, min(count, CHECK_SAMPLES)).round().astype(int))
+        config = configuration(model, solution.q[index], samples.time_s[index], max_condition_number,
+                               placements=(solution.link_R[index], solution.link_p[index]))
+        return _concatenate(parts, owner_indeterminacy(model, sample_configuration(config)))
+
+
+def _concatenate(parts: list[ScrewResult], owners: Indeterminacy) -> ScrewResult:
+    """One :class:`ScrewResult` from the results of consecutive blocks of samples."""
+    first = parts[0]
+
+    def cat(values: list) -> object:
+        return np.concatenate(values) if isinstance(values[0], np.ndarray) else values[0]
+
+    fields = {name: cat([getattr(part, name) for part in parts]) for name in first.__dataclass_fields__
+              if name not in ("forces", "reactions")}
+    forces = replace(first.forces, **{name: np.concatenate([getattr(part.forces, name) for part in parts])
+                                      for name in ("time_s", "F_a", "F_c")})
+    reactions = None
+    if first.reactions is not None:
+        flagged = {name for part in parts for name in part.reactions.indeterminate}
+        constrained = {name for part in parts for name in part.reactions.indeterminate_constraints}
+        reactions = replace(
+            first.reactions,
+            **{name: np.concatenate([getattr(part.reactions, name) for part in parts])
+               for name in ("time_s", "wrench_K", "wrench_child", "origin_K", "R_K_child")},
+            indeterminate=tuple(name for name in first.reactions.names if name in flagged),
+            indeterminate_constraints=tuple(name for name in first.forces.constraint_names if name in constrained))
+    fields.update(forces=forces, reactions=reactions, indeterminate_constraints=owners.constraints,
+                  indeterminacy_note=owners.note)
+    return ScrewResult(**fields)
 
 
 def solve(description: Description, samples: TaskSamples, *, assumptions: PaperAssumptions = PaperAssumptions.none(),
@@ -300,16 +369,14 @@ def solve(description: Description, samples: TaskSamples, *, assumptions: PaperA
             require_finite(getattr(samples, name), samples.time_s, f"the task {name}")
         with stage("positions"):
             solution = position_analysis(model, samples, progress=progress)
-        with stage("kinematics"):
-            config = configuration(model, solution.q, samples.time_s, max_condition_number,
-                                   placements=(solution.link_R, solution.link_p))
-            motion = motion_from_task(model, config, samples.velocity, samples.acceleration)
-            require_finite(motion.platform_twist_K, samples.time_s, "the platform twist $t (Eq. 1)")
-            require_finite(motion.platform_accelerator_K, samples.time_s, "the platform accelerator Acc (Eq. 1)")
-            kin = _body_kinematics(model, config, motion, assumptions)
-            checks = _kinematic_checks(model, config, motion, samples)
-        with stage("dynamics"):
-            result = _dynamics(model, config, motion, kin, checks, assumptions, samples.time_s, description)
+        try:  # in blocks of samples (faster); a sample error: again as one block, for the error
+            result = _after_positions(model, solution, samples, assumptions, description, max_condition_number,
+                                      stage, BLOCK_SAMPLES)
+        except SampleError:
+            if samples.count <= BLOCK_SAMPLES:
+                raise
+            result = _after_positions(model, solution, samples, assumptions, description, max_condition_number,
+                                      stage, samples.count)
     except SampleError as error:
         raise error.located(description.sidecar_path) from None
     if progress is not None:
