@@ -263,18 +263,21 @@ def least_squares(J: np.ndarray, r: np.ndarray, limit: float = np.inf) -> np.nda
 NEWTON_BLOCK = 512
 
 
-def _newton(model: ScrewModel, q: np.ndarray, task_m: np.ndarray, *, placements: bool = False
+def _newton(model: ScrewModel, q: np.ndarray, task_m: np.ndarray, *, placements: bool = False,
+            into: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
             ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | tuple[np.ndarray, np.ndarray, np.ndarray, tuple]:
     """Newton from ``q`` (N, n) toward ``task_m`` (N, f), batched (in blocks of
     ``NEWTON_BLOCK`` samples); returns (q, converged (N,), largest residual (N,)), and with
     ``placements`` also ``(R, p)`` of the converged samples (from the iteration that accepted
-    them; other samples' entries are unset)."""
+    them; other samples' entries are unset). ``into = (R_all, p_all, rows)``: write those
+    placements into ``R_all[rows[k]], p_all[rows[k]]`` instead of returning them."""
     count = q.shape[0]
-    if count == 1:
+    if count == 1 and into is None:
         return _newton_one(model, q, task_m, placements=placements)
     if count <= NEWTON_BLOCK:
-        return _newton_block(model, q, task_m, placements=placements)
-    parts = [_newton_block(model, q[k:k + NEWTON_BLOCK], task_m[k:k + NEWTON_BLOCK], placements=placements)
+        return _newton_block(model, q, task_m, placements=placements, into=into)
+    parts = [_newton_block(model, q[k:k + NEWTON_BLOCK], task_m[k:k + NEWTON_BLOCK], placements=placements,
+                           into=None if into is None else (into[0], into[1], into[2][k:k + NEWTON_BLOCK]))
              for k in range(0, count, NEWTON_BLOCK)]
     out = tuple(np.concatenate([part[i] for part in parts]) for i in range(3))
     if placements:
@@ -305,7 +308,8 @@ def _newton_one(model: ScrewModel, q: np.ndarray, task_m: np.ndarray, *, placeme
     return out + ((R, p),) if placements else out
 
 
-def _newton_block(model: ScrewModel, q: np.ndarray, task_m: np.ndarray, *, placements: bool = False
+def _newton_block(model: ScrewModel, q: np.ndarray, task_m: np.ndarray, *, placements: bool = False,
+                  into: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | tuple[np.ndarray, np.ndarray, np.ndarray, tuple]:
     """:func:`_newton` on one block of samples."""
     q = np.array(q, dtype=float)
@@ -328,6 +332,9 @@ def _newton_block(model: ScrewModel, q: np.ndarray, task_m: np.ndarray, *, place
             if placements:
                 R_out[active[done]] = R[done]
                 p_out[active[done]] = p[done]
+            if into is not None:
+                into[0][into[2][active[done]]] = R[done]
+                into[1][into[2][active[done]]] = p[done]
             keep = ~done
             active, R, p, r = active[keep], R[keep], p[keep], r[keep]
         if active.size == 0:
@@ -625,15 +632,17 @@ def position_analysis(model: ScrewModel, samples: TaskSamples,
         s = ((t[rest] - t[left]) / (t[right] - t[left]))[:, None]
         guess = ((2 * s**3 - 3 * s**2 + 1) * q[left] + (s**3 - 2 * s**2 + s) * h * qdot[left]
                  + (-2 * s**3 + 3 * s**2) * q[right] + (s**3 - s**2) * h * qdot[right])
-        q_new, conv, _, (R_new, p_new) = _newton(model, guess, x[rest], placements=True)
+        # converged samples' placements go straight into link_R, link_p (``placed`` only once accepted)
+        q_new, conv, _ = _newton(model, guess, x[rest], into=(link_R, link_p, rest))
         span = np.abs(q[right] - q[left]).max(axis=1)
         conv &= np.abs(q_new - guess).max(axis=1) <= BRANCH_FRACTION * span + BRANCH_SLACK
         accepted = rest[conv]
         q[accepted] = q_new[conv]
-        link_R[accepted], link_p[accepted], placed[accepted] = R_new[conv], p_new[conv], True
+        placed[accepted] = True
         solved[accepted] = True
         if anchors and accepted.size:
-            qdot[accepted] = joint_rates_from_task(model, q[accepted], xdot[accepted], (R_new[conv], p_new[conv]))
+            qdot[accepted] = joint_rates_from_task(model, q[accepted], xdot[accepted],
+                                                   (link_R[accepted], link_p[accepted]))
             rated[accepted] = True
     for k in np.flatnonzero(~solved):  # rare: track sequentially from the previous sample
         if not solved[k - 1] or not np.any(qdot[k - 1]):
