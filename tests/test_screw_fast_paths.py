@@ -149,3 +149,42 @@ def test_newton_blocks_do_not_change_the_positions(monkeypatch: pytest.MonkeyPat
     monkeypatch.setattr(position, "NEWTON_BLOCK", 10**9)
     whole = solve_positions(model, samples)
     np.testing.assert_allclose(blocked, whole, rtol=0, atol=1e-13)
+
+
+def test_blocks_raise_the_error_of_one_block(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A trajectory of several BLOCK_SAMPLES blocks that reaches a (artificially) singular pose:
+    the error (its class, sample, time and message) is the one the unblocked run raises, and a
+    trajectory without error gives the unblocked results to round-off (the indeterminacy
+    statement from the whole trajectory)."""
+    from pkm_dyn.errors import SingularityError
+    from pkm_dyn.screw import solver
+    from pkm_dyn.trajectory import CycloidalLissajous
+
+    from pkm_dyn.mechanisms.trimule import home_position
+
+    description = load_description(REPO / "urdf" / "trimule" / "trimule.yaml")
+    model = compile_description(description)
+    home = home_position()
+    step = np.array([0.0, 0.1, 0.0])  # rest to rest along +y, where W's condition grows (6.5 -> 7.7)
+    path = CycloidalLissajous(center=home + step, amplitude=step, multiplier=np.full(3, 0.5),
+                              phase_rad=np.full(3, -np.pi / 2), duration_s=1.0)
+    samples = path.evaluate(np.linspace(0.0, 1.0, 2500))
+    block = solver.BLOCK_SAMPLES
+    blocked = solve(description, samples, model=model)
+    bound = 0.5 * (blocked.condition_W[0] + blocked.condition_W.max())
+    with pytest.raises(SingularityError) as in_blocks:
+        solve(description, samples, model=model, max_condition_number=bound)
+    monkeypatch.setattr(solver, "BLOCK_SAMPLES", 10**9)
+    whole = solve(description, samples, model=model)
+    with pytest.raises(SingularityError) as at_once:
+        solve(description, samples, model=model, max_condition_number=bound)
+    assert in_blocks.value.sample > block  # met in a later block than the first
+    assert (type(in_blocks.value), in_blocks.value.sample, in_blocks.value.time_s, str(in_blocks.value)) == (
+        type(at_once.value), at_once.value.sample, at_once.value.time_s, str(at_once.value))
+    for name in ("joint_positions", "condition_W", "condition_J", "body_twists_L", "platform_balance_residual"):
+        np.testing.assert_allclose(getattr(blocked, name), getattr(whole, name), rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(blocked.forces.F_a, whole.forces.F_a, rtol=1e-13, atol=1e-9)
+    np.testing.assert_allclose(blocked.reactions.wrench_K, whole.reactions.wrench_K, rtol=1e-13, atol=1e-9)
+    assert blocked.reactions.indeterminate == whole.reactions.indeterminate
+    assert (blocked.indeterminate_constraints, blocked.indeterminacy_note) == (
+        whole.indeterminate_constraints, whole.indeterminacy_note)
