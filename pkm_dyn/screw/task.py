@@ -31,6 +31,7 @@ import numpy as np
 from ..description import Description
 from ..description.model import EULER_SINGULARITY_MARGIN, PROPER_EULER_SEQUENCES, ROTATION_MAX_ANGLE_RAD
 from ..errors import SingularityError
+from .algebra import cross
 
 POSITION, ROTATION, EULER = 0, 1, 2
 _KIND_CODE = {"position": POSITION, "rotation": ROTATION, "euler": EULER}
@@ -155,21 +156,30 @@ def euler_axes(R: np.ndarray, sequence: np.ndarray, proper: bool) -> tuple[np.nd
 def _inverse_rows(E: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Rows of ``E^-1`` (N, 3, 3) by cross products, and ``det E`` (N,) (exact zero guarded)."""
     c0, c1, c2 = E[..., 0], E[..., 1], E[..., 2]
-    det = np.einsum("ni,ni->n", c0, np.cross(c1, c2))
+    det = np.einsum("ni,ni->n", c0, cross(c1, c2))
     safe = np.where(np.abs(det) < 1e-300, 1e-300, det)
-    return np.stack([np.cross(c1, c2), np.cross(c2, c0), np.cross(c0, c1)], axis=1) / safe[:, None, None], det
+    return np.stack([cross(c1, c2), cross(c2, c0), cross(c0, c1)], axis=1) / safe[:, None, None], det
 
 
 # ---- the task coordinates -------------------------------------------------------------------------
+def _rotation_vectors_of(R: np.ndarray, link: int, memo: dict[int, np.ndarray]) -> np.ndarray:
+    """``log(R[:, link])`` (N, 3), computed once per link and call (several rotation coordinates
+    of one frame share it)."""
+    if link not in memo:
+        memo[link] = rotation_vector(R[:, link])
+    return memo[link]
+
+
 def task_values(tasks: TaskRows, R: np.ndarray, p: np.ndarray) -> np.ndarray:
     """Task coordinates (N, f) [m, rad] at link rotations R (N, L, 3, 3) and origins p (N, L, 3)."""
     out = np.empty((R.shape[0], tasks.count))
+    memo: dict[int, np.ndarray] = {}
     for k in range(tasks.count):
         link, kind = int(tasks.links[k]), int(tasks.kinds[k])
         if kind == POSITION:
             out[:, k] = p[:, link] @ tasks.axes[k]
         elif kind == ROTATION:
-            out[:, k] = rotation_vector(R[:, link]) @ tasks.axes[k]
+            out[:, k] = _rotation_vectors_of(R, link, memo) @ tasks.axes[k]
         else:
             out[:, k] = euler_angles(R[:, link], tasks.sequences[k], bool(tasks.proper[k]))[:, tasks.index[k]]
     return out
@@ -186,15 +196,16 @@ def task_rate_rows(tasks: TaskRows, R: np.ndarray) -> tuple[np.ndarray, np.ndarr
     """``(lin, ang)`` (N, f, 3) each: ``xdot_k = lin_k . v_k + ang_k . omega`` (module docstring)."""
     n = R.shape[0]
     lin, ang = np.zeros((n, tasks.count, 3)), np.zeros((n, tasks.count, 3))
+    memo: dict[int, np.ndarray] = {}
     for k in range(tasks.count):
         link, kind = int(tasks.links[k]), int(tasks.kinds[k])
         if kind == POSITION:
             lin[:, k] = tasks.axes[k]
         elif kind == ROTATION:
-            phi = rotation_vector(R[:, link])
+            phi = _rotation_vectors_of(R, link, memo)
             c, _ = _c_and_derivative(np.linalg.norm(phi, axis=-1))
             u = np.broadcast_to(tasks.axes[k], phi.shape)
-            ang[:, k] = u + 0.5 * np.cross(phi, u) + c[:, None] * np.cross(phi, np.cross(phi, u))
+            ang[:, k] = u + 0.5 * cross(phi, u) + c[:, None] * cross(phi, cross(phi, u))
         else:
             _, E = euler_axes(R[:, link], tasks.sequences[k], bool(tasks.proper[k]))
             rows, _ = _inverse_rows(E)
@@ -206,25 +217,26 @@ def angular_drift(tasks: TaskRows, R: np.ndarray, omega: np.ndarray) -> np.ndarr
     """``drift`` (N, f) [rad/s^2]: ``xddot_k - ang_k . omegadot`` of each angle at angular velocity
     ``omega`` (N, 3) [rad/s] in K; zero for positions (their offset is the classical acceleration)."""
     out = np.zeros((R.shape[0], tasks.count))
+    memo: dict[int, np.ndarray] = {}
     for k in range(tasks.count):
         link, kind = int(tasks.links[k]), int(tasks.kinds[k])
         if kind == ROTATION:
-            phi = rotation_vector(R[:, link])
+            phi = _rotation_vectors_of(R, link, memo)
             theta = np.linalg.norm(phi, axis=-1)
             c, dc_over_theta = _c_and_derivative(theta)
-            phi_x_w = np.cross(phi, omega)
-            phidot = omega - 0.5 * phi_x_w + c[:, None] * np.cross(phi, phi_x_w)
+            phi_x_w = cross(phi, omega)
+            phidot = omega - 0.5 * phi_x_w + c[:, None] * cross(phi, phi_x_w)
             cdot = dc_over_theta * np.einsum("ni,ni->n", phi, phidot)
-            Jdot_w = (-0.5 * np.cross(phidot, omega) + cdot[:, None] * np.cross(phi, phi_x_w)
-                      + c[:, None] * (np.cross(phidot, phi_x_w) + np.cross(phi, np.cross(phidot, omega))))
+            Jdot_w = (-0.5 * cross(phidot, omega) + cdot[:, None] * cross(phi, phi_x_w)
+                      + c[:, None] * (cross(phidot, phi_x_w) + cross(phi, cross(phidot, omega))))
             out[:, k] = Jdot_w @ tasks.axes[k]
         elif kind == EULER:
             _, E = euler_axes(R[:, link], tasks.sequences[k], bool(tasks.proper[k]))
             rows, _ = _inverse_rows(E)
             rate = np.einsum("nij,nj->ni", rows, omega)
             c0, c1, c2 = E[..., 0], E[..., 1], E[..., 2]
-            Edot_rate = (rate[:, 1:2] * rate[:, 0:1] * np.cross(c0, c1)
-                         + rate[:, 2:3] * np.cross(rate[:, 0:1] * c0 + rate[:, 1:2] * c1, c2))
+            Edot_rate = (rate[:, 1:2] * rate[:, 0:1] * cross(c0, c1)
+                         + rate[:, 2:3] * cross(rate[:, 0:1] * c0 + rate[:, 1:2] * c1, c2))
             out[:, k] = -np.einsum("ni,ni->n", rows[:, tasks.index[k]], Edot_rate)
     return out
 
