@@ -25,14 +25,16 @@ STRIDE = int(REFERENCE["wide_stride"])
 #: 1e-12 (m, rad), in practice ~1e-16 after the quadratic final step, so two converged solutions
 #: differ by at most |J^+| x 2e-12 with |J^+| = 1/sigma_min of the residual Jacobian, of order 1-100
 #: on the shipped descriptions (m or rad per m): 1e-10 covers it; a wrong sign anywhere in the
-#: kinematics moves q by far more.
+#: kinematics moves q by far more. Measured worst: 9e-16 (the 3-RPS).
 Q_ATOL = 1e-10
 #: Forces, twists, reactions: relative to the channel's peak |value| over the trajectory (for a
 #: twist or wrench, each 3-vector half (v, w) or (f, m) of a body or joint is one channel: a
 #: component can be small just by the orientation of the axes). They depend smoothly on q
 #: (condition numbers of J_i, W below ~100 here), so a q difference of 1e-10 changes them by
 #: ~1e-8 relative at the very worst; round-off of the 6x6 solves and sums is ~1e-14. A dropped
-#: body or a sign error changes them by percent.
+#: body or a sign error changes them by percent. Measured worst: F_a 1.9e-15, F_c 1e-13 (the
+#: Tricept), conditions 1e-14; twists 5e-10 and reactions 3e-10, both in channels that are zero in
+#: exact arithmetic (compared at ZERO_CHANNEL of their group's peak: 5e-16 of that peak).
 REL_TOL = 1e-8
 #: A channel whose peak is below this fraction of the largest of its group (all bodies' twists,
 #: all joints' reactions, all of F_a or F_c) is zero in exact arithmetic (the angular velocity of
