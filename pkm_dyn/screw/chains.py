@@ -16,14 +16,14 @@ Nothing here is specific to a mechanism: the TriMule is data.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
 
 from ..description import Description, depth_first_joints
 from .algebra import skew
-from .task import TaskRows, compile_tasks
+from .task import POSITION, TaskRows, compile_tasks
 
 ChainKind = Literal["tree", "cut", "virtual"]
 
@@ -104,6 +104,217 @@ class Body:
 
 
 @dataclass(frozen=True)
+class TreeLevel:
+    """The links at one depth of the spanning tree, for batched forward kinematics
+    (:func:`.position.link_placements`): all of them are placed by one batched product from
+    their parents' placements.
+
+    Attributes:
+        links, parents: link indices at this depth and of their parents.
+        revolute, prismatic: positions within ``links`` of the children of revolute
+            (continuous) and prismatic joints; ``revolute_joints`` / ``prismatic_joints`` their
+            joint indices in ``joint_order``.
+        origin_R (k, 3, 3), origin_p (k, 3): the parent joints' URDF origins.
+        axis_cross, axis_cross2 (r, 3, 3): ``R_origin [s x]`` and ``R_origin [s x]^2`` of the
+            revolute links (Rodrigues); prismatic_axis (s, 3): the prismatic axes in the child frame.
+        rotated, plain: positions within ``links`` of the other (fixed or prismatic) links whose
+            origin rotation is not / is exactly the identity (``R = R_parent`` for the latter).
+    """
+
+    links: np.ndarray
+    parents: np.ndarray
+    revolute: np.ndarray
+    revolute_joints: np.ndarray
+    prismatic: np.ndarray
+    prismatic_joints: np.ndarray
+    origin_R: np.ndarray
+    origin_p: np.ndarray
+    axis_cross: np.ndarray
+    axis_cross2: np.ndarray
+    prismatic_axis: np.ndarray
+    rotated: np.ndarray
+    plain: np.ndarray
+    #: the components (0, 1, 2) in which some origin offset of this level is non-zero
+    offset_components: tuple[int, ...] = ()
+    #: this level's revolute links in the model-wide revolute stack (:class:`RevoluteStack`)
+    revolute_slice: slice = field(default_factory=lambda: slice(0, 0))
+
+
+@dataclass(frozen=True)
+class RevoluteStack:
+    """Every revolute link of the tree, level by level (``TreeLevel.revolute_slice``): joint
+    indices (r,) and ``R_origin``, ``R_origin [s x]``, ``R_origin [s x]^2`` (r, 3, 3), so that
+    all local rotations ``R_origin R_axis(q)`` (Rodrigues) come from one batched expression."""
+
+    joints: np.ndarray
+    origin_R: np.ndarray
+    axis_cross: np.ndarray
+    axis_cross2: np.ndarray
+
+
+def tree_levels(link_parent: np.ndarray, link_joint: np.ndarray, joint_is_prismatic: np.ndarray,
+                origin_R: np.ndarray, origin_p: np.ndarray, axis_local: np.ndarray, axis_cross: np.ndarray,
+                axis_cross2: np.ndarray) -> tuple[TreeLevel, ...]:
+    """The tree's links grouped by depth (base excluded), parents before children."""
+    depth = np.zeros(len(link_parent), dtype=int)
+    for k in range(1, len(link_parent)):
+        depth[k] = depth[link_parent[k]] + 1
+    levels = []
+    for d in range(1, int(depth.max(initial=0)) + 1):
+        links = np.flatnonzero(depth == d)
+        joints = link_joint[links]
+        moving = joints >= 0
+        revolute = np.flatnonzero(moving & ~joint_is_prismatic[np.maximum(joints, 0)])
+        prismatic = np.flatnonzero(moving & joint_is_prismatic[np.maximum(joints, 0)])
+        other = np.setdiff1d(np.arange(len(links)), revolute)
+        identity = np.array([np.array_equal(origin_R[links[k]], np.eye(3)) for k in other], dtype=bool)
+        start = sum(len(level.revolute) for level in levels)
+        levels.append(TreeLevel(
+            links=_frozen(links), parents=_frozen(link_parent[links]), revolute=_frozen(revolute),
+            revolute_joints=_frozen(joints[revolute]), prismatic=_frozen(prismatic),
+            prismatic_joints=_frozen(joints[prismatic]), origin_R=_frozen(origin_R[links]),
+            origin_p=_frozen(origin_p[links]), axis_cross=_frozen(axis_cross[links[revolute]]),
+            axis_cross2=_frozen(axis_cross2[links[revolute]]), prismatic_axis=_frozen(axis_local[links[prismatic]]),
+            rotated=_frozen(other[~identity]), plain=_frozen(other[identity]),
+            offset_components=tuple(c for c in range(3) if origin_p[links, c].any()),
+            revolute_slice=slice(start, start + len(revolute)),
+        ))
+    return tuple(levels)
+
+
+def revolute_stack(levels: tuple[TreeLevel, ...]) -> RevoluteStack:
+    """The levels' revolute links stacked in level order (:class:`RevoluteStack`)."""
+    def cat(name: str, shape: tuple[int, ...]) -> np.ndarray:
+        parts = [getattr(level, name) for level in levels]
+        return _frozen(np.concatenate(parts) if parts else np.zeros(shape))
+
+    return RevoluteStack(
+        joints=_frozen(np.concatenate([level.revolute_joints for level in levels]).astype(int) if levels
+                       else np.zeros(0, dtype=int)),
+        origin_R=_frozen(np.concatenate([level.origin_R[level.revolute] for level in levels]) if levels
+                         else np.zeros((0, 3, 3))),
+        axis_cross=cat("axis_cross", (0, 3, 3)), axis_cross2=cat("axis_cross2", (0, 3, 3)),
+    )
+
+
+@dataclass(frozen=True)
+class ResidualRows:
+    """Where the position analysis's residual rows come from (:func:`.position.residuals`,
+    :func:`.position.residual_jacobian`): per closure its point rows (and a weld's rotation rows),
+    then the task rows.
+
+    Attributes:
+        row_links: the links whose placement enters a row (closure frames, task frames), unique.
+        closure_a, closure_b (c,): positions in ``row_links`` of each closure's frame1 / frame2.
+        point_rows (c, 3): row indices of each closure's point residual [m].
+        weld (w,): indices of the weld closures; weld_rows (w, 3) their rotation rows [rad].
+        task_row_links (f,): positions in ``row_links`` of each task coordinate's frame.
+        count: number of rows (closure rows, then the f task rows).
+        revolute_mask, prismatic_mask (u, n): 1.0 where a revolute / prismatic joint moves the
+            row link, else 0.0.
+        joint_child (n,): the child link of each moving joint; joint_axis (n, 3) its axis there.
+        pair_link, pair_joint (E,): the (row link position, joint) pairs where the joint moves
+            the row link, the only non-zero Jacobian blocks; pair_prismatic (E,) the joint's type.
+        closure_cells_a, closure_cells_b (c, n): the pair of (frame1 / frame2 of closure c,
+            joint j), or E (a zero block) where the joint does not move the frame; weld_cells_a,
+            weld_cells_b (w, n) the same for the weld closures; task_cells (f, n) for the task frames.
+        linear_rows (3E, m n): the closure point rows and position task rows of the Jacobian
+            (flattened row-major) as a linear map of the pairs' linear blocks (flattened (E, 3)):
+            +1 / -1 for a closure's frames, the axis for a position task; zero for the rest.
+    """
+
+    row_links: np.ndarray
+    closure_a: np.ndarray
+    closure_b: np.ndarray
+    point_rows: np.ndarray
+    weld: np.ndarray
+    weld_rows: np.ndarray
+    task_row_links: np.ndarray
+    count: int
+    revolute_mask: np.ndarray
+    prismatic_mask: np.ndarray
+    joint_child: np.ndarray
+    joint_axis: np.ndarray
+    pair_link: np.ndarray
+    pair_joint: np.ndarray
+    pair_prismatic: np.ndarray
+    closure_cells_a: np.ndarray
+    closure_cells_b: np.ndarray
+    weld_cells_a: np.ndarray
+    weld_cells_b: np.ndarray
+    task_cells: np.ndarray
+    linear_rows: np.ndarray
+    #: ``row_links[pair_link]``: the link of each pair
+    pair_row_link: np.ndarray
+    #: any pair's joint prismatic; any task coordinate an angle
+    any_prismatic: bool
+    angular_tasks: bool
+
+
+def residual_rows(closures: tuple[tuple[str, int, int, str], ...], task_links: np.ndarray, moved_by: np.ndarray,
+                  joint_is_prismatic: np.ndarray, link_joint: np.ndarray, axis_local: np.ndarray,
+                  task_kinds: np.ndarray, task_axes: np.ndarray) -> ResidualRows:
+    """Compile :class:`ResidualRows` from the tree and the closures and task frames."""
+    row_links = sorted({i for _, a, b, _ in closures for i in (a, b)} | {int(k) for k in task_links})
+    where = {link: u for u, link in enumerate(row_links)}
+    point_rows, weld, weld_rows, row = [], [], [], 0
+    for c, (ctype, _, _, _) in enumerate(closures):
+        point_rows.append([row, row + 1, row + 2])
+        row += 3
+        if ctype == "weld":
+            weld.append(c)
+            weld_rows.append([row, row + 1, row + 2])
+            row += 3
+    links = np.array(row_links, dtype=int)
+    moved = moved_by[links] if links.size else np.zeros((0, moved_by.shape[1]), dtype=bool)
+    n = len(joint_is_prismatic)
+    joint_child = np.zeros(n, dtype=int)
+    for k, j in enumerate(link_joint):
+        if j >= 0:
+            joint_child[j] = k
+    pair_link, pair_joint = np.nonzero(moved)
+    E = len(pair_link)
+    pair_of = np.full((len(row_links), n), E, dtype=int)
+    pair_of[pair_link, pair_joint] = np.arange(E)
+    closure_a = [where[a] for _, a, _, _ in closures]
+    closure_b = [where[b] for _, _, b, _ in closures]
+    task_u = [where[int(k)] for k in task_links]
+    m = row + len(task_links)
+    linear_rows = np.zeros((E, 3, m, n))
+    for c in range(len(closures)):
+        for j in range(n):
+            for sign, pair in ((1.0, pair_of[closure_a[c], j]), (-1.0, pair_of[closure_b[c], j])):
+                if pair < E:
+                    for comp in range(3):
+                        linear_rows[pair, comp, point_rows[c][comp], j] += sign
+    for k, u in enumerate(task_u):
+        if task_kinds[k] == POSITION:
+            for j in range(n):
+                if pair_of[u, j] < E:
+                    linear_rows[pair_of[u, j], :, row + k, j] = task_axes[k]
+    return ResidualRows(
+        row_links=_frozen(links), closure_a=_frozen(np.array([where[a] for _, a, _, _ in closures], dtype=int)),
+        closure_b=_frozen(np.array([where[b] for _, _, b, _ in closures], dtype=int)),
+        point_rows=_frozen(np.array(point_rows, dtype=int).reshape(-1, 3)), weld=_frozen(np.array(weld, dtype=int)),
+        weld_rows=_frozen(np.array(weld_rows, dtype=int).reshape(-1, 3)),
+        task_row_links=_frozen(np.array([where[int(k)] for k in task_links], dtype=int)),
+        count=row + len(task_links), revolute_mask=_frozen((moved & ~joint_is_prismatic[None, :]).astype(float)),
+        prismatic_mask=_frozen((moved & joint_is_prismatic[None, :]).astype(float)),
+        joint_child=_frozen(joint_child), joint_axis=_frozen(axis_local[joint_child]),
+        pair_link=_frozen(pair_link), pair_joint=_frozen(pair_joint),
+        pair_prismatic=_frozen(joint_is_prismatic[pair_joint]),
+        closure_cells_a=_frozen(pair_of[closure_a].reshape(-1, n)),
+        closure_cells_b=_frozen(pair_of[closure_b].reshape(-1, n)),
+        weld_cells_a=_frozen(pair_of[[closure_a[c] for c in weld]].reshape(-1, n)),
+        weld_cells_b=_frozen(pair_of[[closure_b[c] for c in weld]].reshape(-1, n)),
+        task_cells=_frozen(pair_of[task_u].reshape(-1, n)),
+        linear_rows=_frozen(linear_rows.reshape(3 * E, m * n)),
+        pair_row_link=_frozen(links[pair_link]), any_prismatic=bool(joint_is_prismatic[pair_joint].any()),
+        angular_tasks=bool(np.any(task_kinds != POSITION)),
+    )
+
+
+@dataclass(frozen=True)
 class ScrewModel:
     """The description, compiled. Link placements come from :func:`.position.link_placements`.
 
@@ -145,6 +356,12 @@ class ScrewModel:
     virtual: tuple[tuple[int, int], ...]
     #: armature per actuated joint, in the order of F_a [kg or kg m^2]
     armature: np.ndarray
+    #: the tree by depth, for batched forward kinematics (:func:`tree_levels`)
+    levels: tuple[TreeLevel, ...] = ()
+    #: the residual rows of the position analysis (:func:`residual_rows`)
+    rows: ResidualRows | None = None
+    #: every revolute link's Rodrigues terms, stacked (:func:`revolute_stack`)
+    revolutes: RevoluteStack | None = None
 
     def link_index(self, name: str) -> int:
         return self.link_names.index(name)
@@ -195,6 +412,7 @@ def compile_description(description: Description) -> ScrewModel:
     )
     task_links = np.array([index[t.frame] for t in desc.task_coordinates], dtype=int)
     task_axes = np.array([t.axis_K for t in desc.task_coordinates], dtype=float).reshape(-1, 3)
+    tasks = compile_tasks(desc, index)
 
     limbs: list[LimbChain] = []
     actuated_at: dict[str, tuple[int, int]] = {}
@@ -252,6 +470,8 @@ def compile_description(description: Description) -> ScrewModel:
                            joint_count=6, mass_kg=float(payload.mass_kg), com_m=payload.com_m,
                            inertia_com_kg_m2=payload.inertia_com_kg_m2, s_joint_body=False, active_limb=False))
 
+    levels = tree_levels(link_parent, link_joint, joint_is_prismatic, origin_R, origin_p, axis_local, axis_cross,
+                         axis_cross2)
     return ScrewModel(
         description=desc,
         joint_names=joint_names,
@@ -270,12 +490,15 @@ def compile_description(description: Description) -> ScrewModel:
         closures=closures,
         task_links=_frozen(task_links),
         task_axes_K=_frozen(task_axes),
-        tasks=compile_tasks(desc, index),
+        tasks=tasks,
         limbs=tuple(limbs),
         bodies=tuple(bodies),
         actuated=tuple(actuated_at[name] for name in desc.actuated_joints),
         virtual=tuple(virtual_at[vj.name] for _, vj in desc.virtual_joints),
         armature=_frozen(np.array([desc.armature.get(name, 0.0) for name in desc.actuated_joints], dtype=float)),
+        levels=levels, revolutes=revolute_stack(levels),
+        rows=residual_rows(closures, task_links, moved_by, joint_is_prismatic, link_joint, axis_local, tasks.kinds,
+                           tasks.axes),
     )
 
 

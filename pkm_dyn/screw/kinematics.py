@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import DescriptionError, SingularityError
-from .algebra import adjoint, lie_bracket, normalize_wrench, prismatic_twist, revolute_twist, unit_force
+from .algebra import adjoint, cross, lie_bracket, normalize_wrench, unit_force
 from .chains import PLATFORM, Body, ScrewModel
 from .position import link_placements
 from .task import angular_drift, task_rate_rows
@@ -72,6 +72,10 @@ class Configuration:
     condition_W: np.ndarray
     condition_J: np.ndarray
     condition_task: np.ndarray
+    #: ``jacobians``, ``jacobian_inverses`` and ``P`` stacked over the limbs (N, limbs, 6, 6)
+    J_all: np.ndarray | None = None
+    J_inv_all: np.ndarray | None = None
+    P_all: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -96,24 +100,93 @@ class Motion:
     hessian_terms: tuple[np.ndarray, ...]
     qdot: np.ndarray
     qddot: np.ndarray
+    #: ``limb_rates``, ``limb_accelerations`` (N, limbs, 6) and ``hessian_terms`` (N, limbs, 7, 6) stacked
+    rates_all: np.ndarray | None = None
+    accelerations_all: np.ndarray | None = None
+    terms_all: np.ndarray | None = None
 
 
 def _mv(matrix: np.ndarray, vector: np.ndarray) -> np.ndarray:
-    return np.einsum("...ij,...j->...i", matrix, vector)
+    return (matrix @ vector[..., None])[..., 0]
+
+
+def _rotate(R: np.ndarray, vectors: np.ndarray) -> list[np.ndarray]:
+    """Components ``[(R v)_0, (R v)_1, (R v)_2]`` (each (N, M)) of constant vectors ``vectors``
+    (M, 3) rotated by component-major rotations ``R`` (3, 3, N, M), skipping zero columns."""
+    out = []
+    for i in range(3):
+        total = None
+        for j in range(3):
+            if vectors[:, j].any():
+                term = R[i, j] * vectors[:, j]
+                total = term if total is None else total + term
+        out.append(np.zeros(R.shape[2:]) if total is None else total)
+    return out
+
+
+def chain_twists_stacked(model: ScrewModel, link_R: np.ndarray, link_p: np.ndarray,
+                         reference_K: np.ndarray) -> np.ndarray:
+    """``J_i`` of every limb stacked (N, limbs, 6, 6): unit twists in K' of each chain's joints
+    as columns (Eq. 1): ``((r - A) x s; s)`` for a revolute joint with axis s through r,
+    ``(s; 0)`` for a prismatic one; all joints of all limbs in one batched evaluation."""
+    joints = [cj for limb in model.limbs for cj in limb.joints]
+    links = np.array([cj.link for cj in joints], dtype=int)
+    axis_local = np.array([cj.axis_local for cj in joints], dtype=float).reshape(-1, 3)
+    point_local = np.array([cj.point_local for cj in joints], dtype=float).reshape(-1, 3)
+    in_base = np.array([cj.axis_in_base for cj in joints], dtype=bool)
+    prismatic = np.array([cj.type == "prismatic" for cj in joints], dtype=bool)
+    n = link_R.shape[0]
+    R = np.ascontiguousarray(np.moveaxis(np.take(link_R, links, axis=1), (2, 3), (0, 1)))  # (3, 3, N, M)
+    axis = _rotate(R, np.where(in_base[:, None], 0.0, axis_local))
+    for c in range(3):
+        if in_base.any():
+            axis[c] = np.where(in_base, axis_local[:, c], axis[c])
+    origin = np.ascontiguousarray(np.moveaxis(np.take(link_p, links, axis=1) - reference_K[:, None, :], -1, 0))
+    lever = [origin[c] + offset for c, offset in enumerate(_rotate(R, point_local))]
+    twists = np.empty((n, len(model.limbs), 6, 6))  # (N, limbs, component, joint)
+    view = twists.reshape(n, -1, 6, 6)
+    moment = [lever[1] * axis[2] - lever[2] * axis[1], lever[2] * axis[0] - lever[0] * axis[2],
+              lever[0] * axis[1] - lever[1] * axis[0]]
+    for c in range(3):
+        linear = np.where(prismatic, axis[c], moment[c]) if prismatic.any() else moment[c]
+        angular = np.where(prismatic, 0.0, axis[c]) if prismatic.any() else axis[c]
+        view[:, :, c, :] = linear.reshape(n, -1, 6)
+        view[:, :, 3 + c, :] = angular.reshape(n, -1, 6)
+    return twists
 
 
 def chain_twists(model: ScrewModel, link_R: np.ndarray, link_p: np.ndarray, reference_K: np.ndarray) -> tuple[np.ndarray, ...]:
     """``J_i`` (N, 6, 6) of every limb: unit twists in K' of its chain joints (Eq. 1)."""
-    out = []
-    for limb in model.limbs:
-        columns = []
-        for cj in limb.joints:
-            R = link_R[:, cj.link]
-            axis = np.broadcast_to(cj.axis_local, R.shape[:-1]) if cj.axis_in_base else R @ cj.axis_local
-            point = link_p[:, cj.link] + R @ cj.point_local
-            columns.append(prismatic_twist(axis) if cj.type == "prismatic" else revolute_twist(axis, point, reference_K))
-        out.append(np.stack(columns, axis=-1))
-    return tuple(out)
+    stacked = chain_twists_stacked(model, link_R, link_p, reference_K)
+    return tuple(stacked[:, li] for li in range(stacked.shape[1]))
+
+
+#: Condition numbers up to this come from the eigenvalues of the Gram matrix ``M^T M``
+#: (``sqrt(lambda_max / lambda_min)``), whose relative error ~ eps cond^2 / 2 is < 1e-10 here;
+#: larger ones (and non-finite matrices) from the singular values of ``M`` itself, exact to
+#: round-off up to ``MAX_CONDITION_NUMBER`` and beyond.
+GRAM_CONDITION_LIMIT = 1e3
+
+
+def condition_numbers(matrices: np.ndarray) -> np.ndarray:
+    """2-norm condition numbers ``sigma_max / sigma_min`` (...) of square matrices (..., m, m),
+    as ``np.linalg.cond`` (inf for a singular matrix), at the cost of a symmetric eigenvalue
+    problem for the well-conditioned ones (:data:`GRAM_CONDITION_LIMIT`)."""
+    M = np.asarray(matrices, dtype=float)
+    shape = M.shape[:-2]
+    M = M.reshape((-1,) + M.shape[-2:])
+    out = np.full(M.shape[0], np.inf)
+    finite = np.isfinite(M).all(axis=(-1, -2))
+    if finite.any():
+        Mf = M[finite] if not finite.all() else M
+        eigen = np.linalg.eigvalsh(np.swapaxes(Mf, -1, -2) @ Mf)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            out[finite] = np.sqrt(eigen[:, -1] / eigen[:, 0])
+    exact = ~(out <= GRAM_CONDITION_LIMIT)
+    if exact.any():
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            out[exact] = np.linalg.cond(M[exact])
+    return out.reshape(shape)
 
 
 def hessian(jacobian: np.ndarray) -> np.ndarray:
@@ -131,12 +204,27 @@ def hessian_terms(jacobian: np.ndarray, rates: np.ndarray) -> np.ndarray:
     Entry 6 is the full ``thetadot^T H thetadot`` of Eq. (1); entry ``j_a`` is the
     ``thetadot_a^T H_a thetadot_a`` of a body moved by the first ``j_a`` joints (Eq. 2).
     """
-    twists = np.swapaxes(jacobian, -1, -2)  # (N, 6, 6): joint, component
-    weighted = rates[..., None] * twists
-    before = np.cumsum(weighted, axis=-2) - weighted  # twist of the body carrying joint l's axis
-    terms = rates[..., None] * lie_bracket(before, twists)
-    cumulative = np.cumsum(terms, axis=-2)
-    return np.concatenate([np.zeros_like(cumulative[..., :1, :]), cumulative], axis=-2)
+    # joint- and component-major copies, contiguous over the samples: J[k, c] (...)
+    J = np.ascontiguousarray(np.moveaxis(np.asarray(jacobian, dtype=float), (-1, -2), (0, 1)))
+    r = np.ascontiguousarray(np.moveaxis(np.asarray(rates, dtype=float), -1, 0))
+    n = J.shape[0]
+    out = np.zeros((n + 1, 6) + J.shape[2:])
+    before = np.zeros((6,) + J.shape[2:])  # twist of the body carrying joint k's axis
+    for k in range(1, n):
+        before += J[k - 1] * r[k - 1]
+        v0, v1, v2, w0, w1, w2 = J[k]
+        b0, b1, b2, c0, c1, c2 = before  # (b; c) = (v; w) of ``before``
+        # rate * [before, $k] = rate * (c x v + b x w; c x w)
+        term = out[k + 1]
+        term[0] = c1 * v2 - c2 * v1 + b1 * w2 - b2 * w1
+        term[1] = c2 * v0 - c0 * v2 + b2 * w0 - b0 * w2
+        term[2] = c0 * v1 - c1 * v0 + b0 * w1 - b1 * w0
+        term[3] = c1 * w2 - c2 * w1
+        term[4] = c2 * w0 - c0 * w2
+        term[5] = c0 * w1 - c1 * w0
+        term *= r[k]
+        term += out[k]
+    return np.moveaxis(out, (0, 1), (-2, -1))
 
 
 class MatrixSingularityError(SingularityError):
@@ -247,11 +335,12 @@ def check_home(model: ScrewModel, max_condition_number: float = MAX_CONDITION_NU
 
 def configuration(model: ScrewModel, joint_positions: np.ndarray, time_s: np.ndarray,
                   max_condition_number: float = MAX_CONDITION_NUMBER, *, use_task: bool = True,
-                  diagnose: bool = True) -> Configuration:
+                  diagnose: bool = True, placements: tuple[np.ndarray, np.ndarray] | None = None) -> Configuration:
     """``J_i``, ``W``, ``A``, ``P_i`` and the task matrix at tree joint positions (N, n).
 
     ``use_task=False`` (motion given by joint rates, not task rates) skips the task matrix's
-    check and reports its condition number as NaN.
+    check and reports its condition number as NaN. ``placements``: the link placements
+    ``(R, p)`` at ``joint_positions`` when known (:func:`.position.link_placements`).
 
     Raises:
         DescriptionError: (``diagnose``) the singular matrix is singular by construction: also at
@@ -261,49 +350,62 @@ def configuration(model: ScrewModel, joint_positions: np.ndarray, time_s: np.nda
             sample, its time and the number).
     """
     q = np.atleast_2d(np.asarray(joint_positions, dtype=float))
-    R, p = link_placements(model, q)
+    R, p = link_placements(model, q) if placements is None else placements
     A_point_K = p[:, model.reference_link]
-    J = chain_twists(model, R, p, A_point_K)
-    condition_J = np.stack([np.linalg.cond(Ji) for Ji in J], axis=-1)
+    J_all = chain_twists_stacked(model, R, p, A_point_K)
+    condition_J = condition_numbers(J_all)
     for li in range(len(model.limbs)):
         _check(model, condition_J[:, li], f"J:{li}", time_s, max_condition_number, use_task=use_task,
                diagnose=diagnose)
-    J_inv = tuple(np.linalg.inv(Ji) for Ji in J)
-    rows = [J_inv[li][:, ci, :] for li, ci in model.actuated + model.virtual]
-    columns = [J[li][:, :, ci] for li, ci in model.actuated + model.virtual]
-    W = np.stack([normalize_wrench(r) for r in rows], axis=-1)
-    A_diag = np.einsum("nik,nik->nk", W, np.stack(columns, axis=-1))
-    condition_W = np.linalg.cond(W)
-    _check(model, condition_W, "W", time_s, max_condition_number, use_task=use_task, diagnose=diagnose)
-    W_invT_A = np.linalg.inv(np.swapaxes(W, -1, -2)) * A_diag[:, None, :]
-    P = tuple(Ji_inv @ W_invT_A for Ji_inv in J_inv)
+    J_inv_all = np.linalg.inv(J_all)
+    order = model.actuated + model.virtual
+    limb_of = np.array([li for li, _ in order], dtype=int)
+    chain_of = np.array([ci for _, ci in order], dtype=int)
+    rows = J_inv_all[:, limb_of, chain_of, :]  # (N, 6, 6): row k of J_i^-1 per wrench
+    W = np.ascontiguousarray(np.swapaxes(normalize_wrench(rows), -1, -2))
+    columns = np.swapaxes(J_all[:, limb_of, :, chain_of], 0, 1)  # (N, 6 wrenches, 6 components)
+    A_diag = (W * np.swapaxes(columns, -1, -2)).sum(axis=1)
     f = model.dof
     lin, ang = task_rate_rows(model.tasks, R)
     task_rows = unit_force(lin, p[:, model.task_links], A_point_K[:, None, :])
     task_rows[..., 3:] += ang
     task_matrix = np.concatenate([task_rows, np.swapaxes(W[:, :, f:], -1, -2)], axis=1)
-    if not use_task:
-        condition_task = np.full(q.shape[0], np.nan)
+    if use_task:
+        both = condition_numbers(np.stack([W, task_matrix], axis=1))
+        condition_W, condition_task = both[:, 0], both[:, 1]
     else:
-        condition_task = np.linalg.cond(task_matrix)
+        condition_W = condition_numbers(W)
+        condition_task = np.full(q.shape[0], np.nan)
+    _check(model, condition_W, "W", time_s, max_condition_number, use_task=use_task, diagnose=diagnose)
+    W_invT_A = np.linalg.inv(np.swapaxes(W, -1, -2)) * A_diag[:, None, :]
+    P_all = J_inv_all @ W_invT_A[:, None]
+    if use_task:
         _check(model, condition_task, "task", time_s, max_condition_number, use_task=use_task, diagnose=diagnose)
+    limbs = range(len(model.limbs))
     return Configuration(
-        joint_positions=q, link_R=R, link_p=p, reference_K=A_point_K, jacobians=J, jacobian_inverses=J_inv, W=W,
-        A_diag=A_diag, W_invT_A=W_invT_A, P=P, task_matrix=task_matrix, condition_W=condition_W,
-        condition_J=condition_J, condition_task=condition_task,
+        joint_positions=q, link_R=R, link_p=p, reference_K=A_point_K, jacobians=tuple(J_all[:, li] for li in limbs),
+        jacobian_inverses=tuple(J_inv_all[:, li] for li in limbs), W=W, A_diag=A_diag, W_invT_A=W_invT_A,
+        P=tuple(P_all[:, li] for li in limbs), task_matrix=task_matrix, condition_W=condition_W,
+        condition_J=condition_J, condition_task=condition_task, J_all=J_all, J_inv_all=J_inv_all, P_all=P_all,
     )
 
 
 def _finish(model: ScrewModel, config: Configuration, twist: np.ndarray, accelerator: np.ndarray,
-            rates: tuple[np.ndarray, ...], terms: tuple[np.ndarray, ...]) -> Motion:
-    accelerations = tuple(_mv(Ji_inv, accelerator - h[:, 6]) for Ji_inv, h in zip(config.jacobian_inverses, terms))
+            rates: np.ndarray, terms: np.ndarray) -> Motion:
+    """Every limb's joint accelerations and ``qdot``, ``qddot`` from the platform twist and
+    accelerator (N, 6), the limbs' rates (N, limbs, 6) and Hessian terms (N, limbs, 7, 6)."""
+    accelerations = (config.J_inv_all @ (accelerator[:, None, :] - terms[:, :, 6])[..., None])[..., 0]
+    order = model.actuated + model.virtual
+    limb_of = np.array([li for li, _ in order], dtype=int)
+    b = (config.W * np.swapaxes(terms[:, limb_of, 6], -1, -2)).sum(axis=1)  # w_k . (thetadot^T H thetadot)
     W_T = np.swapaxes(config.W, -1, -2)
-    b = np.stack([np.einsum("ni,ni->n", config.W[:, :, k], terms[li][:, 6])
-                  for k, (li, _) in enumerate(model.actuated + model.virtual)], axis=-1)
+    limbs = range(rates.shape[1])
     return Motion(
-        platform_twist_K=twist, platform_accelerator_K=accelerator, limb_rates=rates,
-        limb_accelerations=accelerations, hessian_terms=terms,
+        platform_twist_K=twist, platform_accelerator_K=accelerator, limb_rates=tuple(rates[:, li] for li in limbs),
+        limb_accelerations=tuple(accelerations[:, li] for li in limbs),
+        hessian_terms=tuple(terms[:, li] for li in limbs),
         qdot=_mv(W_T, twist) / config.A_diag, qddot=(_mv(W_T, accelerator) - b) / config.A_diag,
+        rates_all=rates, accelerations_all=accelerations, terms_all=terms,
     )
 
 
@@ -324,18 +426,18 @@ def motion_from_task(model: ScrewModel, config: Configuration, task_velocity: np
     rhs = np.zeros((n, 6))
     rhs[:, :f] = task_velocity
     twist = np.linalg.solve(config.task_matrix, rhs[..., None])[..., 0]
-    rates = tuple(_mv(Ji_inv, twist) for Ji_inv in config.jacobian_inverses)
-    terms = tuple(hessian_terms(Ji, r) for Ji, r in zip(config.jacobians, rates))
+    rates = (config.J_inv_all @ twist[:, None, :, None])[..., 0]  # (N, limbs, 6)
+    terms = hessian_terms(config.J_all, rates)  # (N, limbs, 7, 6)
     v, w = twist[:, :3], twist[:, 3:]
     lever = config.link_p[:, model.task_links] - config.reference_K[:, None, :]  # (N, f, 3)
     w_b = w[:, None, :]
-    classical = np.cross(w, v)[:, None, :] + np.cross(w_b, np.cross(w_b, lever))
+    classical = cross(w, v)[:, None, :] + cross(w_b, cross(w_b, lever))
     rhs = np.zeros((n, 6))
     lin, _ = task_rate_rows(model.tasks, config.link_R)
-    rhs[:, :f] = (task_acceleration - np.einsum("nki,nki->nk", lin, classical)
+    rhs[:, :f] = (task_acceleration - (lin * classical).sum(axis=-1)
                   - angular_drift(model.tasks, config.link_R, w))
     for row, (li, _) in enumerate(model.virtual):
-        rhs[:, f + row] = np.einsum("ni,ni->n", config.W[:, :, f + row], terms[li][:, 6])
+        rhs[:, f + row] = (config.W[:, :, f + row] * terms[:, li, 6]).sum(axis=-1)
     accelerator = np.linalg.solve(config.task_matrix, rhs[..., None])[..., 0]
     return _finish(model, config, twist, accelerator, rates, terms)
 
@@ -357,8 +459,8 @@ def motion_from_joints(model: ScrewModel, config: Configuration, joint_velocitie
     J = config.jacobians[li]
     twist = _mv(J, rate)
     accelerator = _mv(J, acc) + hessian_terms(J, rate)[:, 6]
-    rates = tuple(_mv(Ji_inv, twist) for Ji_inv in config.jacobian_inverses)
-    terms = tuple(hessian_terms(Ji, r) for Ji, r in zip(config.jacobians, rates))
+    rates = (config.J_inv_all @ twist[:, None, :, None])[..., 0]
+    terms = hessian_terms(config.J_all, rates)
     return _finish(model, config, twist, accelerator, rates, terms)
 
 
@@ -394,7 +496,57 @@ def body_motion(model: ScrewModel, config: Configuration, motion: Motion, body: 
     return _mv(Ad, twist), _mv(Ad, accelerator)
 
 
+def body_motions(model: ScrewModel, config: Configuration, motion: Motion, bodies: tuple[Body, ...]
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`body_adjoint` and :func:`body_motion` of ``bodies`` (B) at once: the adjoint
+    ``Ad = [[R_LK, [r x] R_LK], [0, R_LK]]`` as the link rotations ``R_KL`` (N, B, 3, 3) and
+    ``r = R_LK (A - p_L)`` (N, B, 3) [m], and each body's twist and accelerator in ``K^L``
+    (N, B, 6) (Eqs. 2-4): the twist ``J_i[:, :j_a] thetadot_i[:j_a]`` of its owner's first
+    ``j_a`` joints (``$t`` for a platform body), the accelerator ``J_i[:, :j_a]
+    thetaddot_i[:j_a] + thetadot_a^T H_a thetadot_a`` (``Acc``), mapped by ``Ad`` without
+    forming it."""
+    n = config.W.shape[0]
+    links = np.array([b.link_index for b in bodies], dtype=int)
+    twist_K = np.empty((n, len(bodies), 6))
+    accelerator_K = np.empty((n, len(bodies), 6))
+    platform = [k for k, b in enumerate(bodies) if b.owner == PLATFORM]
+    twist_K[:, platform] = motion.platform_twist_K[:, None, :]
+    accelerator_K[:, platform] = motion.platform_accelerator_K[:, None, :]
+    for li in range(len(model.limbs)):
+        owned = [k for k, b in enumerate(bodies) if b.owner == li]
+        if not owned:
+            continue
+        ja = np.array([bodies[k].joint_count for k in owned], dtype=int)
+        mask = (np.arange(6)[:, None] < ja[None, :]).astype(float)  # (6 joints, b): the first j_a joints
+        J = config.J_all[:, li]
+        twist_K[:, owned] = np.swapaxes(J @ (motion.rates_all[:, li, :, None] * mask), -1, -2)
+        accelerator_K[:, owned] = (np.swapaxes(J @ (motion.accelerations_all[:, li, :, None] * mask), -1, -2)
+                                   + motion.terms_all[:, li].take(ja, axis=1))
+    R_KL = config.link_R.take(links, axis=1)
+    # r = R_LK (A - p_L), as a row: (A - p_L)^T R_KL
+    r = ((config.reference_K[:, None, :] - config.link_p.take(links, axis=1))[..., None, :] @ R_KL)[..., 0, :]
+    return R_KL, r, adjoint_apply(R_KL, r, twist_K), adjoint_apply(R_KL, r, accelerator_K)
+
+
+def adjoint_apply(R_KL: np.ndarray, r: np.ndarray, twist: np.ndarray) -> np.ndarray:
+    """``Ad $`` (..., 6) without forming ``Ad`` (rotation ``R_LK = R_KL^T``, offset r):
+    ``(R_LK v + r x (R_LK w); R_LK w)``, the rotations as row products ``(v^T; w^T) R_KL``."""
+    both = (twist.reshape(twist.shape[:-1] + (2, 3)) @ R_KL).reshape(twist.shape)
+    both[..., :3] += cross(r, both[..., 3:])
+    return both
+
+
+def adjoint_transpose_apply(R_KL: np.ndarray, r: np.ndarray, wrench: np.ndarray) -> np.ndarray:
+    """``Ad^T h`` (..., 6) without forming ``Ad`` (rotation ``R_LK = R_KL^T``, offset r):
+    ``(R_KL f; R_KL (m - r x f))`` for ``h = (f; m)`` (a wrench in the body frame to K' about A)."""
+    both = np.array(wrench, dtype=float)
+    both[..., 3:] -= cross(r, both[..., :3])
+    return (both.reshape(both.shape[:-1] + (2, 3)) @ np.swapaxes(R_KL, -1, -2)).reshape(both.shape)
+
+
 __all__ = [
+    "body_motions", "adjoint_apply", "adjoint_transpose_apply", "chain_twists_stacked", "condition_numbers",
+    "GRAM_CONDITION_LIMIT",
     "MAX_CONDITION_NUMBER", "NEARBY_OFFSET", "MatrixSingularityError", "check_home", "description_error",
     "Configuration", "Motion", "chain_twists", "hessian", "hessian_terms", "configuration",
     "motion_from_task", "motion_from_joints", "body_adjoint", "partial_screws", "body_motion",

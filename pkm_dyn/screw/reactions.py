@@ -34,7 +34,7 @@ import numpy as np
 
 from ..description.reaction_joints import reaction_joints
 from ..joint_reactions import JointReactions
-from .algebra import skew
+from .algebra import cross, skew
 from .chains import PLATFORM, Body, ScrewModel
 from .kinematics import Configuration
 
@@ -47,42 +47,48 @@ INDETERMINATE_TOL = 1e-6
 
 @dataclass(frozen=True)
 class BodyLoad:
-    """A kept body of the dynamics with its screw ``Ad_b`` (K' -> K^L, (N, 6, 6)) and its
-    inertial plus gravity wrench in ``K^L`` (N, 6) [N, N m]."""
+    """A kept body of the dynamics with its inertial plus gravity wrench in ``K^L`` (N, 6) and
+    the same wrench about A in K', ``Ad_b^T wrench_L`` (N, 6) [N, N m]."""
 
     body: Body
-    adjoint: np.ndarray
+    wrench_A: np.ndarray
     wrench_L: np.ndarray
 
 
 def _mv(matrix: np.ndarray, vector: np.ndarray) -> np.ndarray:
-    return np.einsum("...ij,...j->...i", matrix, vector)
+    return (matrix @ vector[..., None])[..., 0]
 
 
 def _to_A(load: BodyLoad) -> np.ndarray:
     """The body's wrench about A in K': ``Ad^T wrench_L`` (N, 6)."""
-    return np.einsum("nji,nj->ni", load.adjoint, load.wrench_L)
+    return load.wrench_A
+
+
+def body_joint_loads(model: ScrewModel, config: Configuration, loads: list[BodyLoad]) -> np.ndarray:
+    """``sum_b B_b^T wrench_b`` per limb (N, limbs, 6): the owned bodies' wrenches on the limb's
+    joints, ``B_b^T wrench_L = J_i[:, :j_a]^T (Ad_b^T wrench_L)`` (step 1)."""
+    n = config.W.shape[0]
+    out = np.zeros((n, len(model.limbs), 6))
+    for li, _ in enumerate(model.limbs):
+        owned = [load for load in loads if load.body.owner == li]
+        if not owned:
+            continue
+        wrenches = np.stack([load.wrench_A for load in owned], axis=1)  # (N, b, 6)
+        mask = (np.arange(6)[None, :] < np.array([load.body.joint_count for load in owned])[:, None])
+        out[:, li] = ((wrenches @ config.J_all[:, li]) * mask).sum(axis=1)
+    return out
 
 
 def limb_wrenches(model: ScrewModel, config: Configuration, joint_forces: np.ndarray,
-                  loads: list[BodyLoad]) -> list[np.ndarray]:
+                  loads: list[BodyLoad], body_loads: np.ndarray | None = None) -> list[np.ndarray]:
     """``w_i`` (N, 6) per limb: the wrench limb i applies on the platform, about A in K' [N, N m],
-    from ``joint_forces`` (N, 6) = (F_a less armature; F_c) (step 1 of the module docstring)."""
-    out = []
-    for li, _ in enumerate(model.limbs):
-        J = config.jacobians[li]
-        tau = np.zeros(J.shape[:1] + (6,))
-        for k, (limb_index, chain_index) in enumerate(model.actuated + model.virtual):
-            if limb_index == li:
-                tau[:, chain_index] += joint_forces[:, k]
-        for load in loads:
-            if load.body.owner != li:
-                continue
-            ja = load.body.joint_count
-            B = load.adjoint @ J[:, :, :ja]
-            tau[:, :ja] += np.einsum("nij,ni->nj", B, load.wrench_L)
-        out.append(np.linalg.solve(np.swapaxes(J, -1, -2), tau[..., None])[..., 0])
-    return out
+    from ``joint_forces`` (N, 6) = (F_a less armature; F_c) (step 1 of the module docstring);
+    ``body_loads``: :func:`body_joint_loads` when already computed."""
+    tau = np.array(body_joint_loads(model, config, loads) if body_loads is None else body_loads)
+    for k, (limb_index, chain_index) in enumerate(model.actuated + model.virtual):
+        tau[:, limb_index, chain_index] += joint_forces[:, k]
+    w = (np.swapaxes(config.J_inv_all, -1, -2) @ tau[..., None])[..., 0]  # J_i^-T tau_i
+    return [w[:, li] for li in range(len(model.limbs))]
 
 
 def _self_stress(model: ScrewModel, config: Configuration) -> tuple[list[np.ndarray], np.ndarray] | None:
@@ -122,18 +128,26 @@ def _self_stress(model: ScrewModel, config: Configuration) -> tuple[list[np.ndar
 
 
 def joint_reactions(model: ScrewModel, config: Configuration, joint_forces: np.ndarray, loads: list[BodyLoad],
-                    time_s: np.ndarray) -> JointReactions:
-    """Every real joint's reaction (steps 1-3 of the module docstring) along the samples."""
+                    time_s: np.ndarray, limb_w: list[np.ndarray] | None = None) -> JointReactions:
+    """Every real joint's reaction (steps 1-3 of the module docstring) along the samples;
+    ``limb_w``: :func:`limb_wrenches` of the same arguments when already computed."""
     desc = model.description
-    limb_w = limb_wrenches(model, config, joint_forces, loads)
+    if limb_w is None:
+        limb_w = limb_wrenches(model, config, joint_forces, loads)
     n = joint_forces.shape[0]
-    at_chain: list[np.ndarray] = []  # (N, real_count, 6) about A in K' per limb
+    # every limb's chain reactions stacked (N, sum of real counts, 6) about A in K', then the limbs'
+    # wrenches w_i (the closures' reactions)
+    stacked, start = [], {}
     for li, limb in enumerate(model.limbs):
-        R = np.repeat(limb_w[li][:, None, :], limb.real_count, axis=1)
-        for load in loads:
-            if load.body.owner == li:
-                R[:, : load.body.joint_count] -= _to_A(load)[:, None, :]
-        at_chain.append(R)
+        start[li] = sum(part.shape[1] for part in stacked)
+        owned = [load for load in loads if load.body.owner == li]
+        R = np.broadcast_to(limb_w[li][:, None, :], (n, limb.real_count, 6))
+        if owned:  # R_k = w_i - sum of the owned bodies' wrenches distal to joint k (j_a > k)
+            distal = (np.arange(limb.real_count)[:, None] < np.array([ld.body.joint_count for ld in owned])[None, :])
+            R = R - distal.astype(float) @ np.stack([_to_A(load) for load in owned], axis=1)
+        stacked.append(R)
+    chain_count = sum(part.shape[1] for part in stacked)
+    stacked = np.concatenate(stacked + [np.stack(limb_w, axis=1)], axis=1)
     stress = _self_stress(model, config)
     chain_of = {name: [] for name in desc.joints}
     for li, limb in enumerate(model.limbs):
@@ -144,31 +158,31 @@ def joint_reactions(model: ScrewModel, config: Configuration, joint_forces: np.n
     limb_index = {limb.name: li for li, limb in enumerate(model.limbs)}
     joints = reaction_joints(desc)
     A = config.reference_K
-    wrench_A = np.zeros((n, len(joints), 6))
-    origin = np.zeros((n, len(joints), 3))
-    R_child = np.zeros((n, len(joints), 3, 3))
+    links = np.array([closure_frames[rj.name] if rj.is_closure else model.link_index(rj.child_link)
+                      for rj in joints], dtype=int)
+    origin = np.take(config.link_p, links, axis=1)
+    R_child = np.take(config.link_R, links, axis=1)
+    # a tree joint on several limbs' chains carries the sum of their chains' reactions
+    sources = [[chain_count + limb_index[rj.limbs[0]]] if rj.is_closure
+               else [start[li] + ci for li, ci in chain_of[rj.name]] for rj in joints]
+    wrench_A = stacked.take([where[0] for where in sources], axis=1)
+    for j, where in enumerate(sources):
+        for extra in where[1:]:
+            wrench_A[:, j] += stacked[:, extra]
     flagged = []
     for j, rj in enumerate(joints):
-        link = closure_frames[rj.name] if rj.is_closure else model.link_index(rj.child_link)
-        origin[:, j] = config.link_p[:, link]
-        R_child[:, j] = config.link_R[:, link]
-        if rj.is_closure:
-            wrench_A[:, j] = limb_w[limb_index[rj.limbs[0]]]
-            contributors = [limb_index[rj.limbs[0]]]
-        else:
-            for li, ci in chain_of[rj.name]:
-                wrench_A[:, j] += at_chain[li][:, ci]
-            contributors = [li for li, _ in chain_of[rj.name]]
-        if stress is not None:
-            change = sum(stress[0][li] for li in contributors)  # (N, k, 6) about A
-            lever = skew(A - origin[:, j])[:, None]  # moment about the joint origin
-            change_o = np.concatenate([change[..., :3], change[..., 3:] + _mv(lever, change[..., :3])], axis=-1)
-            if np.abs(change_o).max(initial=0.0) > INDETERMINATE_TOL:
-                flagged.append(rj.name)
+        if stress is None:
+            break
+        contributors = ([limb_index[rj.limbs[0]]] if rj.is_closure else [li for li, _ in chain_of[rj.name]])
+        change = sum(stress[0][li] for li in contributors)  # (N, k, 6) about A
+        lever = skew(A - origin[:, j])[:, None]  # moment about the joint origin
+        change_o = np.concatenate([change[..., :3], change[..., 3:] + _mv(lever, change[..., :3])], axis=-1)
+        if np.abs(change_o).max(initial=0.0) > INDETERMINATE_TOL:
+            flagged.append(rj.name)
     f = wrench_A[..., :3]
-    wrench_K = np.concatenate([f, wrench_A[..., 3:] + np.cross(A[:, None, :] - origin, f)], axis=-1)
-    Rt = np.swapaxes(R_child, -1, -2)
-    wrench_child = np.concatenate([_mv(Rt, wrench_K[..., :3]), _mv(Rt, wrench_K[..., 3:])], axis=-1)
+    wrench_K = np.concatenate([f, wrench_A[..., 3:] + cross(A[:, None, :] - origin, f)], axis=-1)
+    # components in the child frame, R^T (f; m), as rows: (f^T R; m^T R)
+    wrench_child = (wrench_K.reshape(n, -1, 2, 3) @ R_child).reshape(n, -1, 6)
     constraints = ()
     if stress is not None:
         dF = np.abs(stress[1]).max(axis=(0, 1))
@@ -190,4 +204,5 @@ def platform_residual(model: ScrewModel, limb_w: list[np.ndarray], loads: list[B
     return total
 
 
-__all__ = ["INDETERMINATE_TOL", "BodyLoad", "limb_wrenches", "joint_reactions", "platform_residual"]
+__all__ = ["INDETERMINATE_TOL", "BodyLoad", "body_joint_loads", "limb_wrenches", "joint_reactions",
+           "platform_residual"]
