@@ -66,14 +66,14 @@ class JointReactions:
         return cols
 
     def npz_arrays(self) -> dict[str, np.ndarray]:
-        """Every array and label for an NPZ record, keys prefixed by the solver
+        """The loads for an NPZ record (what :meth:`columns` holds), keys prefixed by the solver
         (``pinocchio_wrench_K`` ...): the wrenches in K and in the child frames (N, J, 6)
-        [N, N m], the joint origins (N, J, 3) [m], the rotations (N, J, 3, 3), the joints'
-        names, kinds, parent and child links, and the indeterminate joints and F_c components."""
+        [N, N m], the joints' names, kinds, parent and child links, and the indeterminate joints
+        and F_c components. The joint origins and rotations, kinematics rather than loads, are
+        left out: they would double the file."""
         p = f"{self.solver}_"
         return {
-            f"{p}wrench_K": self.wrench_K, f"{p}wrench_child": self.wrench_child, f"{p}origin_K": self.origin_K,
-            f"{p}R_K_child": self.R_K_child,
+            f"{p}wrench_K": self.wrench_K, f"{p}wrench_child": self.wrench_child,
             f"{p}joint_names": np.array(self.names, dtype=str),
             f"{p}joint_kinds": np.array([j.kind for j in self.joints], dtype=str),
             f"{p}parent_links": np.array([j.parent_link for j in self.joints], dtype=str),

@@ -73,7 +73,11 @@ def test_residuals_are_byte_identical_and_run_json_holds_what_varies(tmp_path: P
     record = json.loads((tmp_path / "a" / "run.json").read_text())
     assert record["tool"] == "pkm-dyn" and record["version"] and record["date_utc"].startswith("20")
     assert record["command"] == ["pkm-dyn"] + args + ["--out", str(tmp_path / "a")]
-    assert set(record["timings_s"]) == {"pinocchio_s", "screw_s"} and all(t > 0 for t in record["timings_s"].values())
+    stages = {f"{solver}_{stage}_s" for solver in ("pinocchio", "screw") for stage in ("positions", "kinematics", "dynamics")}
+    assert set(record["timings_s"]) == {"pinocchio_s", "screw_s"} | stages and all(t > 0 for t in record["timings_s"].values())
+    for solver in ("pinocchio", "screw"):  # the stages are parts of the solver's time
+        assert sum(record["timings_s"][f"{solver}_{s}_s"] for s in ("positions", "kinematics", "dynamics")) <= \
+            record["timings_s"][f"{solver}_s"]
     assert set(os.listdir(tmp_path / "a")) == REPORT_FILES
     assert leftovers(tmp_path) == []
 

@@ -2,14 +2,25 @@
 
 Run ``python validation/benchmark.py`` from the repository root, or ``python -m
 pkm_dyn.validation_suite.benchmark`` in an installed copy. Prints figures; asserts nothing (speed
-is measured here, not in timed tests).
+is measured here, not in timed tests). Four parts, all in one run:
+
+1. the TriMule (or the description given) at each ``--samples``: each solver's microseconds a
+   sample and the whole ``validate`` (loading, both solvers, the comparison and the report
+   folder written to a temporary directory), best of ``--repeat``;
+2. the share of each stage of that whole ``validate`` at the largest sample count: setup
+   (descriptions, models, home checks), each solver's positions, kinematics and dynamics, the
+   comparison, and the report (files: JSON, CSV, NPZ, markdown; figures);
+3. every shipped description at ``--each-samples``: each solver's microseconds a sample, and the
+   ratio to a minimal Python loop of ``pin.rnea`` over the same states (the Pinocchio model's q,
+   v, a): the floor a Python user of Pinocchio hits with one call a sample;
+4. the sweep's speed-up on 1 and 2 Dask workers (``--sweep``; needs the sweep extra).
 """
 from __future__ import annotations
 
 import argparse
 import tempfile
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 if __package__ in (None, ""):  # run as a script: make the repository importable
@@ -19,12 +30,18 @@ if __package__ in (None, ""):  # run as a script: make the repository importable
 
 from pkm_dyn import pinocchio_model, screw  # noqa: E402
 from pkm_dyn.description import load_description  # noqa: E402
-from pkm_dyn.trajectory import description_samples  # noqa: E402
-from pkm_dyn.harness.harness import default_spec, run_validation  # noqa: E402
+from pkm_dyn.description.catalog import shipped_descriptions  # noqa: E402
+from pkm_dyn.harness.harness import default_spec, prepare_validation, solve_validation  # noqa: E402
 from pkm_dyn.harness.report import write_report  # noqa: E402
+from pkm_dyn.pinocchio_model.floor import rnea_loop_seconds  # noqa: E402
+from pkm_dyn.trajectory import description_samples  # noqa: E402
+
+#: The solvers' stages, as both report them (``stage_seconds`` of ``screw.solve`` and
+#: ``pinocchio_model.solve``).
+STAGES = ("positions", "kinematics", "dynamics")
 
 
-def _best_of(repeat: int, function) -> float:
+def _best_of(repeat: int, function: Callable[[], object]) -> float:
     best = float("inf")
     for _ in range(repeat):
         start = time.perf_counter()
@@ -33,11 +50,105 @@ def _best_of(repeat: int, function) -> float:
     return best
 
 
+def _whole_validate(spec, count: int) -> dict[str, float]:
+    """One whole ``validate`` (as ``pkm-dyn validate`` runs it, without printing): its stages [s]."""
+    stages: dict[str, float] = {}
+    start = time.perf_counter()
+    setup = prepare_validation(spec, samples=count)
+    stages["setup"] = time.perf_counter() - start
+    start = time.perf_counter()
+    run = solve_validation(setup, show_progress=False)
+    solve = time.perf_counter() - start
+    solved = 0.0
+    for solver in ("pinocchio", "screw"):
+        for stage in STAGES:
+            stages[f"{solver} {stage}"] = run.timings_s.get(f"{solver}_{stage}_s", 0.0)
+        solved += run.timings_s[f"{solver}_s"]
+        # progress bars, result records, finite checks: inside the solver's call, outside its stages
+        stages[f"{solver} other"] = run.timings_s[f"{solver}_s"] - sum(stages[f"{solver} {s}"] for s in STAGES)
+    stages["comparison"] = solve - solved
+    report: dict[str, float] = {}
+    with tempfile.TemporaryDirectory() as folder:
+        write_report(run, Path(folder) / "report", stage_seconds=report)
+    stages["report files"] = report["report_files"]
+    stages["report figures"] = report["report_figures"]
+    stages["total"] = sum(stages.values())
+    return stages
+
+
+def _trimule_table(spec, counts: Sequence[int], repeat: int) -> dict[str, float]:
+    description = load_description(spec)
+    print(f"{description.name}; best of {repeat}")
+    header = (f"{'samples':>8} {'pinocchio [us/sample]':>22} {'screw [us/sample]':>18} {'pin/screw':>10} "
+              f"{'validate [s]':>13} {'validate [us/sample]':>21}")
+    print(header)
+    print("-" * len(header))
+    stages: dict[str, float] = {}
+    for count in counts:
+        task = description_samples(description, samples=count)
+        runs = repeat
+        closed_loop = pinocchio_model.build_closed_loop_model(description)
+        screw_model = screw.compile_description(description)
+        t_pin = _best_of(runs, lambda: pinocchio_model.solve(closed_loop, task))
+        t_screw = _best_of(runs, lambda: screw.solve(description, task, model=screw_model))
+        best = None
+        for _ in range(runs):
+            measured = _whole_validate(spec, count)
+            if best is None or measured["total"] < best["total"]:
+                best = measured
+        stages = best
+        print(f"{count:8d} {1e6 * t_pin / count:22.1f} {1e6 * t_screw / count:18.1f} {t_pin / t_screw:10.2f} "
+              f"{best['total']:13.2f} {1e6 * best['total'] / count:21.1f}", flush=True)
+    return stages
+
+
+def _stage_table(stages: dict[str, float], count: int) -> None:
+    total = stages["total"]
+    print(f"\nstages of the whole validate at {count} samples (the best run above):")
+    print(f"{'stage':24s} {'[s]':>8} {'share':>7} {'[us/sample]':>12}")
+    for name, seconds in stages.items():
+        if name != "total":
+            print(f"{name:24s} {seconds:8.3f} {100 * seconds / total:6.1f}% {1e6 * seconds / count:12.1f}")
+    print(f"{'total':24s} {total:8.3f} {100.0:6.1f}% {1e6 * total / count:12.1f}")
+
+
+def _each_description(count: int, repeat: int) -> None:
+    print(f"\nevery shipped description at {count} samples (best of {repeat}); rnea loop: one pin.rnea a sample "
+          "over the Pinocchio model's q, v, a")
+    header = (f"{'description':16s} {'f':>2} {'screw [us]':>11} {'pinocchio [us]':>15} {'rnea loop [us]':>15} "
+              f"{'pin/rnea':>9} {'screw/rnea':>11}  screw stages (pos/kin/dyn)  pinocchio stages")
+    print(header)
+    print("-" * len(header))
+    for name, entry in sorted(shipped_descriptions().items()):
+        description = load_description(entry.sidecar)
+        task = description_samples(description, samples=count)
+        closed_loop = pinocchio_model.build_closed_loop_model(description)
+        screw_model = screw.compile_description(description)
+        screw_stages: dict[str, float] = {}
+        pin_stages: dict[str, float] = {}
+        t_screw = _best_of(repeat, lambda: screw.solve(description, task, model=screw_model))
+        t_pin = _best_of(repeat, lambda: pinocchio_model.solve(closed_loop, task))
+        screw.solve(description, task, model=screw_model, stage_seconds=screw_stages)
+        result = pinocchio_model.solve(closed_loop, task, stage_seconds=pin_stages)
+        t_rnea = min(rnea_loop_seconds(closed_loop, result.q, result.v, result.a) for _ in range(repeat))
+
+        def shares(stages: dict[str, float]) -> str:
+            total = sum(stages.get(s, 0.0) for s in STAGES)
+            return "/".join(f"{100 * stages.get(s, 0.0) / total:.0f}" for s in STAGES) + " %"
+
+        us = 1e6 / task.count
+        print(f"{name:16s} {len(description.actuated_joints):2d} {us * t_screw:11.1f} {us * t_pin:15.1f} "
+              f"{us * t_rnea:15.2f} {t_pin / t_rnea:9.1f} {t_screw / t_rnea:11.1f}  {shares(screw_stages):26s} "
+              f"{shares(pin_stages)}", flush=True)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("spec", nargs="?", default=None, help="description (default: the TriMule)")
-    parser.add_argument("--samples", type=int, nargs="+", default=[100, 1000, 10000])
-    parser.add_argument("--repeat", type=int, default=3, help="best of this many runs (1 for 10,000 samples)")
+    parser.add_argument("spec", nargs="?", default=None, help="description of parts 1-2 (default: the TriMule)")
+    parser.add_argument("--samples", type=int, nargs="+", default=[1000, 10000])
+    parser.add_argument("--repeat", type=int, default=3, help="best of this many runs")
+    parser.add_argument("--each-samples", type=int, default=2000,
+                        help="samples of every shipped description in part 3 (0: skip it)")
     parser.add_argument("--sweep", choices=("yes", "no", "only"), default="yes",
                         help="also time the sweep on 1 and 2 Dask workers (needs the sweep extra); 'only': just that")
     args = parser.parse_args(None if argv is None else list(argv))
@@ -45,25 +156,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         _sweep_benchmark()
         return 0
     spec = args.spec or default_spec("exact")
-    description = load_description(spec)
-    print(f"{description.name}; best of {args.repeat} (one run from 10,000 samples on)")
-    header = f"{'samples':>8} {'pinocchio [ms/sample]':>22} {'screw [ms/sample]':>18} {'pin/screw':>10} {'validate [s]':>13} {'validate [ms/sample]':>21}"
-    print(header)
-    print("-" * len(header))
-    for count in args.samples:
-        task = description_samples(description, samples=count)
-        repeat = 1 if count >= 10000 else args.repeat
-        t_pin = _best_of(repeat, lambda: pinocchio_model.solve(description, task))
-        t_screw = _best_of(repeat, lambda: screw.solve(description, task))
-
-        def whole() -> None:
-            run = run_validation(spec, samples=count, show_progress=False)
-            with tempfile.TemporaryDirectory() as folder:
-                write_report(run, Path(folder))
-
-        t_all = _best_of(repeat, whole)
-        print(f"{count:8d} {1e3 * t_pin / count:22.3f} {1e3 * t_screw / count:18.3f} {t_pin / t_screw:10.2f} "
-              f"{t_all:13.2f} {1e3 * t_all / count:21.3f}", flush=True)
+    stages = _trimule_table(spec, args.samples, args.repeat)
+    _stage_table(stages, args.samples[-1])
+    if args.each_samples > 0:
+        _each_description(args.each_samples, args.repeat)
     if args.sweep == "yes":
         _sweep_benchmark()
     return 0

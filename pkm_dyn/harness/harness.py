@@ -281,14 +281,19 @@ def solve_validation(setup: ValidationSetup, *, show_progress: bool = True) -> V
     level, task = setup.level, setup.samples
     description, screw_description = setup.description, setup.screw_description
     timings: dict[str, float] = {}
+    stages: dict[str, dict[str, float]] = {"pinocchio": {}, "screw": {}}
     start = time.perf_counter()
-    reference = pinocchio_model.solve(setup.closed_loop, task, progress=ProgressBar("pinocchio model", enabled=show_progress))
+    reference = pinocchio_model.solve(setup.closed_loop, task, progress=ProgressBar("pinocchio model", enabled=show_progress),
+                                      stage_seconds=stages["pinocchio"])
     timings["pinocchio_s"] = time.perf_counter() - start
     assumptions = paper_assumptions(level)
     start = time.perf_counter()
     candidate = screw.solve(screw_description, task, assumptions=assumptions, model=setup.screw_model,
-                            progress=ProgressBar("screw-theory solver", enabled=show_progress))
+                            progress=ProgressBar("screw-theory solver", enabled=show_progress),
+                            stage_seconds=stages["screw"])
     timings["screw_s"] = time.perf_counter() - start
+    for solver, seconds in stages.items():  # each solver's positions, kinematics, dynamics [s]
+        timings.update({f"{solver}_{stage}_s": value for stage, value in sorted(seconds.items())})
     threshold = setup.threshold_rel
     indeterminate = tuple(reference.indeterminate_constraints)
     stated = tuple(candidate.indeterminate_constraints)

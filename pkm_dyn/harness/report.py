@@ -32,6 +32,7 @@ import os
 import platform
 import shutil
 import tempfile
+import time
 from importlib import metadata
 from pathlib import Path
 
@@ -330,8 +331,8 @@ def parse_tables(value: str | tuple[str, ...] | list[str] | None) -> tuple[str, 
 
 
 def _save_npz(path: Path, arrays: dict[str, np.ndarray]) -> Path:
-    """An uncompressed NPZ (``np.load`` reads it back): doubles of a trajectory compress by
-    ~10 % at ~30x the cost, so the few megabytes are not worth the time."""
+    """An uncompressed NPZ (``np.load`` reads it back): a trajectory's doubles shrink by ~20 %
+    compressed, at ~30x the time, so the few megabytes are not worth it."""
     with path.open("wb") as handle:
         np.savez(handle, **arrays)
     return path
@@ -356,8 +357,10 @@ def _columns_arrays(columns: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
 
 
 def _write_files(run: ValidationRun, folder: Path, residuals: str, marker: str, formats: tuple[str, ...],
-                 dpi: float, tables: tuple[str, ...] = ("npz",)) -> dict[str, Path]:
-    """Every report file into ``folder`` (the staging folder); returns them by name."""
+                 dpi: float, tables: tuple[str, ...] = ("npz",),
+                 stage_seconds: dict[str, float] | None = None) -> dict[str, Path]:
+    """Every report file into ``folder`` (the staging folder); returns them by name. With
+    ``stage_seconds``, adds the wall time of the figures to ``"report_figures"`` [s]."""
     paths = {"residuals.json": folder / "residuals.json"}
     paths["residuals.json"].write_text(residuals)
     paths["timeseries.csv"] = write_csv(folder / "timeseries.csv", timeseries_columns(run))
@@ -385,7 +388,10 @@ def _write_files(run: ValidationRun, folder: Path, residuals: str, marker: str, 
     # report.md links the PNGs: they are always written, the other formats beside them
     formats = ("png",) + tuple(f for f in formats if f != "png")
     for stem, plot in figures:
+        start = time.perf_counter()
         paths.update(save_figure(plot(run), folder, stem, formats, dpi))
+        if stage_seconds is not None:
+            stage_seconds["report_figures"] = stage_seconds.get("report_figures", 0.0) + time.perf_counter() - start
     # the reference model's full record: q, v, a of every tree joint, closure forces, residuals
     if run.mujoco is not None:  # the third engine's record: joint motion, closure forces, residuals
         columns = run.mujoco.result.columns()
@@ -406,7 +412,8 @@ def _write_files(run: ValidationRun, folder: Path, residuals: str, marker: str, 
 
 def write_report(run: ValidationRun, out_dir: Path, record: dict | None = None, *,
                  formats: str | tuple[str, ...] = ("png",), dpi: float = DEFAULT_DPI,
-                 tables: str | tuple[str, ...] = ("npz",)) -> dict[str, Path]:
+                 tables: str | tuple[str, ...] = ("npz",),
+                 stage_seconds: dict[str, float] | None = None) -> dict[str, Path]:
     """Write every report file into a temporary folder beside ``out_dir`` and rename it to
     ``out_dir`` when complete (module docstring); return the files by name, under ``out_dir``.
 
@@ -414,9 +421,14 @@ def write_report(run: ValidationRun, out_dir: Path, record: dict | None = None, 
     ``formats``: the figures' formats (``"png,svg,pdf"`` or a tuple; PNG is always written, the
     report links it); ``dpi``: their resolution [dots per inch]; ``tables``: the full records'
     formats (``"npz,csv"`` or a tuple; NPZ is always written, :data:`TABLE_FORMATS`).
+    ``stage_seconds``: where to add the wall time [s] of the figures (``"report_figures"``) and of
+    everything else, tables, JSON and the publication (``"report_files"``), as the benchmark
+    (validation/benchmark.py) reads them.
     Raises :class:`~pkm_dyn.errors.OptionError` for an ``out_dir`` that is not empty and not a
     report, :class:`~pkm_dyn.errors.PkmDynError` naming the path for any other failure to write.
     """
+    start = time.perf_counter()
+    figure_seconds: dict[str, float] = {}
     out = Path(out_dir)
     target = Path(os.path.abspath(out))  # "." and ".." resolved: renames need a real name
     check_out_folder(out)
@@ -431,7 +443,7 @@ def write_report(run: ValidationRun, out_dir: Path, record: dict | None = None, 
         target.parent.mkdir(parents=True, exist_ok=True)
         staging = Path(tempfile.mkdtemp(prefix=f".{target.name}.pkm-dyn-tmp-", dir=target.parent))
         staging.chmod(0o777 & ~_umask())  # mkdtemp's 0700 would hide the published report from others
-        paths = _write_files(run, staging, residuals, marker, formats, float(dpi), tables)
+        paths = _write_files(run, staging, residuals, marker, formats, float(dpi), tables, figure_seconds)
         _publish(staging, target)
         staging = None
     except OSError as err:
@@ -440,4 +452,8 @@ def write_report(run: ValidationRun, out_dir: Path, record: dict | None = None, 
     finally:
         if staging is not None:
             shutil.rmtree(staging, ignore_errors=True)
+    if stage_seconds is not None:
+        figures = figure_seconds.get("report_figures", 0.0)
+        stage_seconds["report_figures"] = stage_seconds.get("report_figures", 0.0) + figures
+        stage_seconds["report_files"] = stage_seconds.get("report_files", 0.0) + time.perf_counter() - start - figures
     return {name: out / path.name for name, path in paths.items()}

@@ -1,0 +1,36 @@
+"""The benchmark script runs end to end on a few samples and prints every part it promises
+(validation/benchmark.py: figures are printed, never asserted; this checks the printout's
+structure and that the stage split adds up)."""
+from __future__ import annotations
+
+import pytest
+
+from pkm_dyn.description.catalog import shipped_descriptions
+from pkm_dyn.validation_suite import benchmark
+
+
+def test_benchmark_prints_every_part(capsys: pytest.CaptureFixture[str]) -> None:
+    assert benchmark.main(["--samples", "30", "--repeat", "1", "--each-samples", "30", "--sweep", "no"]) == 0
+    out = capsys.readouterr().out
+    lines = out.splitlines()
+    row = next(line for line in lines if line.split()[:1] == ["30"])
+    assert len(row.split()) == 6 and all(float(v) > 0.0 for v in row.split()[1:])
+    # the stage split of the whole validate: every stage, shares adding up to the total
+    start = next(i for i, line in enumerate(lines) if line.startswith("stages of the whole validate"))
+    stages = {}
+    for line in lines[start + 2:]:
+        if not line.strip():
+            break
+        parts = line.rsplit(None, 3)
+        stages[parts[0]] = float(parts[1])
+    for name in ("setup", "pinocchio positions", "pinocchio kinematics", "pinocchio dynamics", "screw positions",
+                 "screw kinematics", "screw dynamics", "comparison", "report files", "report figures"):
+        assert stages[name] >= 0.0, name
+    assert stages["pinocchio positions"] > 0.0 and stages["screw dynamics"] > 0.0 and stages["report figures"] > 0.0
+    total = stages.pop("total")
+    assert sum(stages.values()) == pytest.approx(total, abs=1e-3 * len(stages))  # printed to 1 ms each
+    # every shipped description, with both solvers and the rnea floor
+    for name in shipped_descriptions():
+        row = next(line for line in lines if line.split()[:1] == [name])
+        screw_us, pin_us, rnea_us = (float(v) for v in row.split()[2:5])
+        assert screw_us > 0.0 and pin_us > rnea_us > 0.0, name
