@@ -184,3 +184,16 @@ def test_report_pngs_are_enveloped_vector_figures_are_not(shared_frame_run, tmp_
     asked.clear()
     report.write_report(shared_frame_run, tmp_path / "svg", formats="png,svg")  # zoomable: every sample
     assert asked == [None, None]
+
+
+def test_log_tick_labels_are_plain_text_powers_of_ten(shared_frame_run) -> None:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    from pkm_dyn.harness.plots import decade_label
+
+    assert [decade_label(v) for v in (1e-12, 1e3, 1.0, 3e-5)] == ["10⁻¹²", "10³", "10⁰", "3e-05"]
+    assert decade_label(0.0) == decade_label(float("nan")) == ""  # no label where a log axis has no value
+    fig = plot_residuals(shared_frame_run)
+    FigureCanvasAgg(fig).draw()
+    labels = [t.get_text() for ax in fig.axes if ax.get_visible() for t in ax.get_yticklabels() if t.get_text()]
+    assert labels and all("$" not in t and t.startswith("10") for t in labels)  # no mathtext to parse

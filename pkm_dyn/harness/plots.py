@@ -10,7 +10,7 @@ import textwrap
 
 import numpy as np
 from matplotlib.figure import Figure
-from matplotlib.ticker import LogLocator, MaxNLocator, NullLocator
+from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullLocator
 
 from .compare import channel_labels, stacked
 
@@ -69,6 +69,21 @@ def _caption(fig: Figure, text: str, fontsize: float) -> None:
     fig.supxlabel(textwrap.fill(text, width=max(20, int(0.95 * width_pt / (CAPTION_EM * fontsize)))), fontsize=fontsize)
 
 
+_SUPERSCRIPT = str.maketrans("-0123456789", "\u207b\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077\u2078\u2079")
+
+
+def decade_label(value: float, _position: object = None) -> str:
+    """A log axis' tick label: ``10⁻¹²`` in Unicode superscripts for a power of ten (no
+    mathtext, whose parser costs a tenth of a second to build in every new process), ``3e-05``
+    otherwise."""
+    if not (np.isfinite(value) and value > 0.0):
+        return ""
+    exponent = int(np.round(np.log10(value)))
+    if abs(value / 10.0**exponent - 1.0) < 1e-9:
+        return "10" + str(exponent).translate(_SUPERSCRIPT)
+    return f"{value:.0e}"
+
+
 def _few_ticks(ax, log: bool = False) -> None:
     """At most ~5 labelled ticks an axis, no minor ticks: a six-panel figure's ticks are most of
     its drawing time (every tick is five artists), and more labels do not read better."""
@@ -76,6 +91,7 @@ def _few_ticks(ax, log: bool = False) -> None:
     if log:  # a decade range of 1e-17 to 1e-6 of peak: a label every few decades
         ax.yaxis.set_major_locator(LogLocator(numticks=6))
         ax.yaxis.set_minor_locator(NullLocator())
+        ax.yaxis.set_major_formatter(FuncFormatter(decade_label))
     else:
         ax.yaxis.set_major_locator(MaxNLocator(5, steps=[1, 2, 2.5, 5, 10]))
 
