@@ -265,13 +265,16 @@ class KinematicsWorkspace:
         functions, task_placements, slot = self.task_functions, self._task_placements, self.task_frame_slot
         frame_ids = self.frames
 
-        def positions(q: np.ndarray, x: np.ndarray) -> float:
+        def closures(q: np.ndarray) -> None:  # the joint Jacobians at q, the closure errors and their Jacobian
             joint_jacobians(model, data, q)
             for cm, cd, rows in slots:
                 cm.calc(model, data, cd)
                 phi[rows] = cd.constraint_position_error
             if m:
                 J[:] = constraints_jacobian(model, data, cmodels, cdatas)
+
+        def positions(q: np.ndarray, x: np.ndarray) -> float:
+            closures(q)
             for fid, rows, axes in frames:  # positions axis_K . p_frame: one placement and Jacobian per frame
                 if axes is None:
                     task_phi[rows] = placement(model, data, fid).translation - x[rows]
@@ -282,12 +285,7 @@ class KinematicsWorkspace:
             return float(np.abs(phi, out=magnitude).max())
 
         def angles(q: np.ndarray, x: np.ndarray) -> float:
-            joint_jacobians(model, data, q)
-            for cm, cd, rows in slots:
-                cm.calc(model, data, cd)
-                phi[rows] = cd.constraint_position_error
-            if m:
-                J[:] = constraints_jacobian(model, data, cmodels, cdatas)
+            closures(q)
             placements = task_placements()
             task_phi[:] = functions.residuals(placements, x)
             jacobians = [frame_jacobian(model, data, fid, LWA) for fid in frame_ids]
