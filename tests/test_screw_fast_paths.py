@@ -16,7 +16,8 @@ from pkm_dyn.description import load_description
 from pkm_dyn.screw import compile_description, solve
 from pkm_dyn.screw import position
 from pkm_dyn.screw.kinematics import GRAM_CONDITION_LIMIT, condition_numbers
-from pkm_dyn.screw.position import least_squares, link_placements, residual_jacobian, residuals, solve_positions
+from pkm_dyn.screw.position import least_squares, link_placements, residual_jacobian, residual_rates, residuals, \
+    solve_positions
 from pkm_dyn.trajectory import description_samples
 
 from .test_screw_position import _check_closed_form
@@ -66,6 +67,28 @@ def test_residual_jacobian_matches_central_differences(spec: Path) -> None:
         numeric[:, :, j] = (plus - minus) / (2 * h)
     scale = np.abs(J).max()
     assert np.abs(J - numeric).max() <= 1e-7 * scale, np.abs(J - numeric).max() / scale
+
+
+def test_residual_rates_are_the_jacobian_times_the_rates() -> None:
+    """``residual_rates`` (the velocity residual check's ``d(residuals)/dq qdot`` without the
+    Jacobian) equals ``residual_jacobian @ qdot`` at seeded random joint positions and rates of
+    every description, point and weld closures, position and angle tasks, revolute and
+    prismatic joints among them. Both sum the same products in another order: round-off,
+    ~1e-16 of entries ~1-10; 1e-13 catches a wrong rate, sign, row or missing pair."""
+    kinds = set()
+    for spec in SPECS:
+        model = compile_description(load_description(spec))
+        rng = np.random.default_rng(11)
+        n = len(model.joint_names)
+        q = model.description.home_vector() + rng.uniform(-0.3, 0.3, (6, n))
+        qdot = rng.standard_normal((6, n))
+        R, p = link_placements(model, q)
+        expected = (residual_jacobian(model, R, p) @ qdot[..., None])[..., 0]
+        np.testing.assert_allclose(residual_rates(model, R, p, qdot), expected, rtol=0, atol=1e-13, err_msg=str(spec))
+        kinds |= {"weld"} if model.rows.weld.size else set()
+        kinds |= {"angle task"} if model.rows.angular_tasks else set()
+        kinds |= {"prismatic"} if model.rows.any_prismatic else set()
+    assert kinds == {"weld", "angle task", "prismatic"}
 
 
 def test_least_squares_step_is_the_pseudo_inverse_solution() -> None:

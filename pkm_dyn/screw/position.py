@@ -219,6 +219,44 @@ def residual_jacobian(model: ScrewModel, R: np.ndarray, p: np.ndarray) -> np.nda
     return out
 
 
+def residual_rates(model: ScrewModel, R: np.ndarray, p: np.ndarray, qdot: np.ndarray) -> np.ndarray:
+    """``d(residuals)/dq qdot`` (N, m) [m/s, rad/s] for tree joint rates ``qdot`` (N, n): the
+    product of :func:`residual_jacobian` with ``qdot`` without forming the Jacobian. Each
+    (row link, joint) pair's axis is scaled by its joint's rate first, so the pairs' rates sum
+    straight into the rows (the closure point and position task rows by one product with
+    ``rows.linear_rows`` summed over the joints, each pair having one joint)."""
+    rows = model.rows
+    count = R.shape[0]
+    n = len(model.joint_names)
+    axes, points = joint_axes(model, R, p)
+    a = axes.take(rows.pair_joint, axis=1) * qdot.take(rows.pair_joint, axis=1)[..., None]  # (N, E, 3)
+    lever = p.take(rows.pair_row_link, axis=1) - points.take(rows.pair_joint, axis=1)
+    linear = cross(a, lever)
+    if rows.any_prismatic:
+        linear[:, rows.pair_prismatic] = a[:, rows.pair_prismatic]
+    per_row = rows.linear_rows.reshape(-1, rows.count, n).sum(axis=-1)  # (3E, m): one joint per pair
+    out = linear.reshape(count, -1) @ per_row
+    angular_tasks = rows.angular_tasks
+    if rows.weld.size or angular_tasks:
+        E = rows.pair_link.size
+        angular = np.zeros((count, E + 1, 3))  # entry E: the zero block
+        angular[:, :E] = a * ~rows.pair_prismatic[:, None]
+    if rows.weld.size:
+        R_a = R[:, rows.row_links[rows.closure_a[rows.weld]]]
+        turn = (angular[:, rows.weld_cells_b] - angular[:, rows.weld_cells_a]).sum(axis=-2)  # (N, w, 3)
+        out[:, rows.weld_rows] = (turn[..., None, :] @ R_a)[..., 0, :]  # R_a^T turn, as a row product
+    if angular_tasks:
+        f = model.tasks.count
+        lin, ang = task_rate_rows(model.tasks, R)
+        angle = model.tasks.kinds != POSITION
+        linear_ext = np.concatenate([linear, np.zeros((count, 1, 3))], axis=1)
+        cells = rows.task_cells[angle]
+        out[:, (rows.count - f) + np.flatnonzero(angle)] = (
+            (linear_ext[:, cells].sum(axis=-2) * lin[:, angle]).sum(axis=-1)
+            + (angular[:, cells].sum(axis=-2) * ang[:, angle]).sum(axis=-1))
+    return out
+
+
 #: A solve whose solution exceeds this many times ``|r| / |J|`` (entries' largest magnitudes) has
 #: met a condition number of that order: there LU and the pseudo-inverse (which drops singular
 #: values below ~1e-15 of the largest) may part, so the sample takes the pseudo-inverse. Every
@@ -461,9 +499,7 @@ def velocity_residuals(model: ScrewModel, q: np.ndarray, qdot: np.ndarray, task_
     ``d(task)/dq qdot - xdot`` (NaN when ``task_velocity`` is None), for tree joint positions
     ``q`` and rates ``qdot`` (N, n); ``placements``: ``link_placements(model, q)`` when known."""
     R, p = link_placements(model, q) if placements is None else placements
-    blocks = [slice(k, k + NEWTON_BLOCK) for k in range(0, max(1, q.shape[0]), NEWTON_BLOCK)]
-    rows = np.concatenate([  # (N, closure rows + f), in blocks as the batched Newton
-        (residual_jacobian(model, R[b], p[b]) @ qdot[b, :, None])[..., 0] for b in blocks])
+    rows = residual_rates(model, R, p, np.asarray(qdot, dtype=float))  # (N, closure rows + f)
     m = rows.shape[1] - model.task_axes_K.shape[0]
     closure = np.abs(rows[:, :m]).max(axis=1, initial=0.0)
     if task_velocity is None:
@@ -660,7 +696,7 @@ def position_analysis(model: ScrewModel, samples: TaskSamples,
 
 
 __all__ = [
-    "link_placements", "joint_axes", "cross", "residuals", "residual_jacobian", "rotation_vectors", "least_squares",
+    "link_placements", "joint_axes", "cross", "residuals", "residual_jacobian", "residual_rates", "rotation_vectors", "least_squares",
     "joint_rates_from_task", "solve_positions", "position_analysis", "PositionSolution", "residual_maxima",
     "position_residuals", "velocity_residuals", "check_residuals", "check_joint_limits",
     "RESIDUAL_TOL", "STEP_TOL", "MAX_ITERATIONS", "MAX_STEP", "COARSE_SAMPLES", "REFINE_FACTOR", "MAX_BISECTIONS",
