@@ -16,7 +16,7 @@ from pkm_dyn.description import load_description
 from pkm_dyn.screw import compile_description, solve
 from pkm_dyn.screw import position
 from pkm_dyn.screw.kinematics import GRAM_CONDITION_LIMIT, condition_numbers
-from pkm_dyn.screw.position import least_squares, link_placements, residual_jacobian, residual_rates, residuals, \
+from pkm_dyn.screw.position import least_squares, least_squares_one, link_placements, residual_jacobian, residual_rates, residuals, \
     solve_positions
 from pkm_dyn.trajectory import description_samples
 
@@ -116,6 +116,38 @@ def test_least_squares_step_is_the_pseudo_inverse_solution() -> None:
     x = least_squares(near, r, limit=10.0)
     np.testing.assert_array_equal(x[4], np.linalg.pinv(near[4]) @ r[4])
     np.testing.assert_allclose(x[:4], least_squares(square[:4], r[:4]), rtol=0, atol=0)
+
+
+def test_least_squares_of_one_sample_is_the_batched_one() -> None:
+    """``least_squares_one`` (the sequential pass's single-sample step) takes the batched
+    :func:`least_squares`'s route sample by sample: square (LU), tall (normal equations), wide,
+    exactly singular, near-singular above the limit and amplified past ``AMPLIFICATION_LIMIT``
+    (pinv), and a non-finite J (left to the caller's checks). Same LAPACK calls on the same
+    numbers: equal to the last bit (NaN where the batch gives NaN)."""
+    rng = np.random.default_rng(5)
+    square = rng.standard_normal((8, 5, 5)) + 3 * np.eye(5)
+    r = rng.standard_normal((8, 5))
+    square[1, 4] = square[1, 3]  # exactly singular: LinAlgError, pinv
+    r[2] *= 1e3  # well-conditioned, its solution above the limit (not amplified)
+    square[3, 4] = square[3, 3] * (1 + 1e-10)  # amplified past AMPLIFICATION_LIMIT ...
+    r[3] *= 1e-15  # ... with a solution below the limit
+    square[4, 0, 0] = np.inf  # non-finite: the solution as it comes
+    basis = rng.standard_normal((3, 4, 4)) + 3 * np.eye(4)
+    tall = np.concatenate([basis, basis[:, :2] + basis[:, 2:]], axis=1)
+    rhs = rng.standard_normal((3, 6))
+    wide = rng.standard_normal((2, 3, 5))
+    cases = [(square, r, 10.0), (tall, rhs, np.inf), (wide, rng.standard_normal((2, 3)), np.inf)]
+    with np.errstate(all="ignore"):
+        for J, b, limit in cases:
+            for k in range(J.shape[0]):
+                one = least_squares_one(J[k], b[k], limit)
+                np.testing.assert_array_equal(one, least_squares(J[k:k + 1], b[k:k + 1], limit)[0])
+    for k in (1, 2, 3):  # these took the pseudo-inverse (as a stack of one, the batch's form)
+        expected = (np.linalg.pinv(square[k:k + 1]) @ r[k:k + 1, :, None])[0, :, 0]
+        np.testing.assert_array_equal(least_squares_one(square[k], r[k], 10.0), expected)
+    x = np.linalg.solve(square[2], r[2])  # the limit's case is one, not amplified
+    assert np.abs(x).max() > 10.0 and np.abs(x).max() * np.abs(square[2]).max() < 1e3 * np.abs(r[2]).max()
+    assert np.abs(np.linalg.solve(square[3], r[3])).max() < 10.0  # the amplification's too
 
 
 @pytest.mark.parametrize("condition", [1.0, 3.0, 1e2, 0.9 * GRAM_CONDITION_LIMIT, 1e4, 1e7, 1e12])

@@ -295,6 +295,28 @@ def least_squares(J: np.ndarray, r: np.ndarray, limit: float = np.inf) -> np.nda
     return x
 
 
+def least_squares_one(J: np.ndarray, r: np.ndarray, limit: float = np.inf) -> np.ndarray:
+    """:func:`least_squares` of one sample, ``J`` (m, n) and ``r`` (m,) -> (n,), equal to it to
+    the last bit: a square ``J`` by the same LU solve and the same pseudo-inverse fallbacks (a
+    non-finite solution, one above ``limit`` or amplified past ``AMPLIFICATION_LIMIT``, an
+    exactly singular ``J``), checked on Python floats instead of the batch's arrays (the
+    sequential pass solves one sample at a time); any other shape by :func:`least_squares`."""
+    m, n = J.shape
+    if m != n:
+        return least_squares(J[None], r[None], limit)[0]
+    try:  # as stacks of one, so that the same (batched) LAPACK and matmul loops run
+        x = np.linalg.solve(J[None], r[None, :, None])[0, :, 0]
+    except np.linalg.LinAlgError:
+        x = None
+    if x is not None:
+        size = float(np.abs(x).max(initial=0.0))
+        # Python floats: an overflowing product is inf, never a warning
+        amplified = size * float(np.abs(J).max(initial=0.0)) > AMPLIFICATION_LIMIT * float(np.abs(r).max(initial=0.0))
+        if (size <= limit and not amplified) or not np.isfinite(J).all():
+            return x
+    return (np.linalg.pinv(J[None]) @ r[None, :, None])[0, :, 0]
+
+
 #: Samples per block of the batched Newton: each sample's iteration is independent of the
 #: others, and blocks of a few hundred keep the per-iteration arrays in cache (about twice as
 #: fast per sample as one block of 10,000) while the per-call overhead stays small.
@@ -336,7 +358,7 @@ def _newton_one(model: ScrewModel, q: np.ndarray, task_m: np.ndarray, *, placeme
         if last_step < STEP_TOL and size < RESIDUAL_TOL:
             converged = True
             break
-        step = -least_squares(residual_jacobian(model, R, p), r, MAX_STEP)
+        step = -least_squares_one(residual_jacobian(model, R, p)[0], r[0], MAX_STEP)[None, :]
         largest = float(np.abs(step).max())
         if largest > MAX_STEP:
             step *= MAX_STEP / largest
@@ -697,6 +719,7 @@ def position_analysis(model: ScrewModel, samples: TaskSamples,
 
 __all__ = [
     "link_placements", "joint_axes", "cross", "residuals", "residual_jacobian", "residual_rates", "rotation_vectors", "least_squares",
+    "least_squares_one",
     "joint_rates_from_task", "solve_positions", "position_analysis", "PositionSolution", "residual_maxima",
     "position_residuals", "velocity_residuals", "check_residuals", "check_joint_limits",
     "RESIDUAL_TOL", "STEP_TOL", "MAX_ITERATIONS", "MAX_STEP", "COARSE_SAMPLES", "REFINE_FACTOR", "MAX_BISECTIONS",
