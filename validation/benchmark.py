@@ -115,11 +115,13 @@ def _stage_table(stages: dict[str, float], count: int) -> None:
 def _each_description(count: int, repeat: int) -> None:
     print(f"\nevery shipped description at {count} samples (best of {repeat}); rnea loop: one pin.rnea a sample "
           "over the Pinocchio model's q, v, a")
-    header = (f"{'description':16s} {'f':>2} {'screw [us]':>11} {'pinocchio [us]':>15} {'rnea loop [us]':>15} "
+    names = sorted(shipped_descriptions().items())
+    width = max(len("description"), *(len(name) for name, _ in names))
+    header = (f"{'description':{width}s} {'f':>2} {'screw [us]':>11} {'pinocchio [us]':>15} {'rnea loop [us]':>15} "
               f"{'pin/rnea':>9} {'screw/rnea':>11}  screw stages (pos/kin/dyn)  pinocchio stages")
     print(header)
     print("-" * len(header))
-    for name, entry in sorted(shipped_descriptions().items()):
+    for name, entry in names:
         description = load_description(entry.sidecar)
         task = description_samples(description, samples=count)
         closed_loop = pinocchio_model.build_closed_loop_model(description)
@@ -137,7 +139,7 @@ def _each_description(count: int, repeat: int) -> None:
             return "/".join(f"{100 * stages.get(s, 0.0) / total:.0f}" for s in STAGES) + " %"
 
         us = 1e6 / task.count
-        print(f"{name:16s} {len(description.actuated_joints):2d} {us * t_screw:11.1f} {us * t_pin:15.1f} "
+        print(f"{name:{width}s} {len(description.actuated_joints):2d} {us * t_screw:11.1f} {us * t_pin:15.1f} "
               f"{us * t_rnea:15.2f} {t_pin / t_rnea:9.1f} {t_screw / t_rnea:11.1f}  {shares(screw_stages):26s} "
               f"{shares(pin_stages)}", flush=True)
 
