@@ -82,7 +82,7 @@ MAX_BISECTIONS = 6
 #: neighbourhood (diverged): stop and report instead of iterating on.
 NEWTON_DIVERGENCE = 1e3
 
-#: Residual floors the issue requires of every sample (checked, not assumed), for unit-scale
+#: Residual floors every sample must meet (checked, not assumed), for unit-scale
 #: motion: closure and task position [m, rad], ``|J v|`` [m/s, rad/s], ``|J a + gamma|``
 #: [m/s^2, rad/s^2]. The position floor is absolute (the geometry, of order 1 m, does not change
 #: with the speed of the motion); the rate floors are multiplied by the scale of the motion,
