@@ -32,7 +32,7 @@ MECHANISMS = {
     "exechon": ("urdf/exechon", "exechon"),
 }
 
-#: 200 samples of each trajectory, as the issue asks
+#: 200 samples of each trajectory
 SAMPLES = 200
 
 
