@@ -179,6 +179,30 @@ def residuals(model: ScrewModel, R: np.ndarray, p: np.ndarray, task_m: np.ndarra
     return out
 
 
+def _pair_motion(model: ScrewModel, R: np.ndarray, p: np.ndarray, qdot: np.ndarray | None = None
+                 ) -> tuple[np.ndarray, np.ndarray | None]:
+    """Per (row link, joint) pair of ``ScrewModel.rows`` (E pairs): the velocity of the link's
+    origin in K (N, E, 3) per unit joint rate (scaled by the joint's rate ``qdot`` (N, n) when
+    given), ``a x (p - r)`` for a revolute and ``a`` for a prismatic joint; and its angular
+    velocity (N, E + 1, 3), entry E a zero block, when a weld or an angle task needs it (else
+    None)."""
+    rows = model.rows
+    axes, points = joint_axes(model, R, p)
+    a = axes.take(rows.pair_joint, axis=1)  # (N, E, 3)
+    if qdot is not None:
+        a = a * qdot.take(rows.pair_joint, axis=1)[..., None]
+    lever = p.take(rows.pair_row_link, axis=1) - points.take(rows.pair_joint, axis=1)
+    linear = cross(a, lever)
+    if rows.any_prismatic:
+        linear[:, rows.pair_prismatic] = a[:, rows.pair_prismatic]
+    angular = None
+    if rows.weld.size or rows.angular_tasks:
+        E = rows.pair_link.size
+        angular = np.zeros((R.shape[0], E + 1, 3))  # entry E: the zero block
+        angular[:, :E] = a * ~rows.pair_prismatic[:, None]
+    return linear, angular
+
+
 def residual_jacobian(model: ScrewModel, R: np.ndarray, p: np.ndarray) -> np.ndarray:
     """d(residuals)/dq (N, m, n). Rotation rows use ``R_1^T (w_2 - w_1)``, exact at a closed weld
     (the Newton iterate converges to one).
@@ -191,18 +215,9 @@ def residual_jacobian(model: ScrewModel, R: np.ndarray, p: np.ndarray) -> np.nda
     rows = model.rows
     count = R.shape[0]
     n = len(model.joint_names)
-    axes, points = joint_axes(model, R, p)
-    a = axes.take(rows.pair_joint, axis=1)  # (N, E, 3)
-    lever = p.take(rows.pair_row_link, axis=1) - points.take(rows.pair_joint, axis=1)
-    linear = cross(a, lever)
-    if rows.any_prismatic:
-        linear[:, rows.pair_prismatic] = a[:, rows.pair_prismatic]
+    linear, angular = _pair_motion(model, R, p)
     out = (linear.reshape(count, -1) @ rows.linear_rows).reshape(count, rows.count, n)
     angular_tasks = rows.angular_tasks
-    if rows.weld.size or angular_tasks:
-        E = rows.pair_link.size
-        angular = np.zeros((count, E + 1, 3))  # entry E: the zero block
-        angular[:, :E] = a * ~rows.pair_prismatic[:, None]
     if rows.weld.size:
         R_a = R[:, rows.row_links[rows.closure_a[rows.weld]]]
         turn = np.swapaxes(angular[:, rows.weld_cells_b] - angular[:, rows.weld_cells_a], -1, -2)  # (N, w, 3, n)
@@ -228,19 +243,10 @@ def residual_rates(model: ScrewModel, R: np.ndarray, p: np.ndarray, qdot: np.nda
     rows = model.rows
     count = R.shape[0]
     n = len(model.joint_names)
-    axes, points = joint_axes(model, R, p)
-    a = axes.take(rows.pair_joint, axis=1) * qdot.take(rows.pair_joint, axis=1)[..., None]  # (N, E, 3)
-    lever = p.take(rows.pair_row_link, axis=1) - points.take(rows.pair_joint, axis=1)
-    linear = cross(a, lever)
-    if rows.any_prismatic:
-        linear[:, rows.pair_prismatic] = a[:, rows.pair_prismatic]
+    linear, angular = _pair_motion(model, R, p, qdot)
     per_row = rows.linear_rows.reshape(-1, rows.count, n).sum(axis=-1)  # (3E, m): one joint per pair
     out = linear.reshape(count, -1) @ per_row
     angular_tasks = rows.angular_tasks
-    if rows.weld.size or angular_tasks:
-        E = rows.pair_link.size
-        angular = np.zeros((count, E + 1, 3))  # entry E: the zero block
-        angular[:, :E] = a * ~rows.pair_prismatic[:, None]
     if rows.weld.size:
         R_a = R[:, rows.row_links[rows.closure_a[rows.weld]]]
         turn = (angular[:, rows.weld_cells_b] - angular[:, rows.weld_cells_a]).sum(axis=-2)  # (N, w, 3)
