@@ -252,6 +252,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--dpi", type=float, default=None, help="figure resolution [dots per inch], 20 to 1200 (default: 110)")
     p.add_argument("--tables", default="npz", help="formats of the full records (joint motion, closure forces, joint "
                                                    "reactions), comma-separated: npz (always), csv (default: npz)")
+    p.add_argument("--jobs", type=int, default=None,
+                   help="processes for the report's figures, 1 (none besides this one) to 64 (default: 2 on a "
+                        "machine with two or more cores, else 1); the figures are the same files either way")
     study = p.add_argument_group("paper-level sensitivity study (--level paper, default trimule_full only)")
     study.add_argument("--study", action="store_true",
                        help="also sweep the duration and the S-joint mass ratio; the report adds the share curves")

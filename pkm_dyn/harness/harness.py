@@ -37,6 +37,7 @@ from .progress import ProgressBar
 if TYPE_CHECKING:
     from pkm_dyn.pinocchio_model import PinocchioResult
     from pkm_dyn.screw import ScrewResult
+    from .figure_workers import FigureWorkers
 
 #: Exact level: every channel's max |residual| / peak must stay below this. Both solvers do the
 #: same physics in double precision; the screw side solves 6x6 systems with J_i and W and the
@@ -474,8 +475,9 @@ def check_dpi(dpi: float | None) -> float:
 def run_cli_validation(args: argparse.Namespace) -> int:
     """``pkm-dyn validate``: check the inputs and ``--out``, run, print the table, write the
     report (atomically), return 0 / 1."""
+    from .figure_workers import FigureWorkers, check_processes
     from .figures import parse_formats
-    from .report import check_out_folder, parse_tables, run_record, write_report
+    from .report import check_out_folder, parse_tables
 
     out = Path(args.out)
     check_out_folder(out)  # a bad --out fails before anything is solved, and nothing is created
@@ -483,6 +485,7 @@ def run_cli_validation(args: argparse.Namespace) -> int:
     formats = parse_formats(getattr(args, "format", "png"))
     dpi = check_dpi(getattr(args, "dpi", None))
     tables = parse_tables(getattr(args, "tables", "npz"))
+    processes = check_processes(getattr(args, "jobs", None))
     spec, base = study_parameters(args)
     trajectory, samples = None, args.samples
     trajectory_file = getattr(args, "trajectory", None)
@@ -499,6 +502,16 @@ def run_cli_validation(args: argparse.Namespace) -> int:
                                option_names={"duration_s": "--duration", "samples": "--samples"}, engines=engines)
     for warning in setup.samples.warnings:
         print(f"pkm-dyn: warning: {warning}", file=sys.stderr)
+    # the inputs are good: the figure workers start now, their imports overlapping the solvers
+    with FigureWorkers(processes) as workers:
+        return _solve_and_report(args, setup, base, out, formats, dpi, tables, workers)
+
+
+def _solve_and_report(args: argparse.Namespace, setup: ValidationSetup, base, out: Path, formats: tuple[str, ...],
+                      dpi: float, tables: tuple[str, ...], workers: "FigureWorkers") -> int:
+    """``pkm-dyn validate`` after its inputs are checked: solve, print, write the report."""
+    from .report import run_record, write_report
+
     run = solve_validation(setup, show_progress=not args.quiet)
     if getattr(args, "study", False):
         import dataclasses
@@ -529,7 +542,8 @@ def run_cli_validation(args: argparse.Namespace) -> int:
     if run.mujoco is not None:
         print(format_pairs(run))
     sys.stdout.flush()
-    paths = write_report(run, out, run_record(run, getattr(args, "argv", None)), formats=formats, dpi=dpi, tables=tables)
+    paths = write_report(run, out, run_record(run, getattr(args, "argv", None)), formats=formats, dpi=dpi, tables=tables,
+                         workers=workers)
     print(f"\n{verdict_line(run)}; report in {paths['residuals.json'].parent}")
     sys.stdout.flush()
     return 0 if run.passed else 1

@@ -37,6 +37,7 @@ from importlib import metadata
 from pathlib import Path
 
 import numpy as np
+from matplotlib.figure import Figure
 
 from pkm_dyn.errors import OptionError, PkmDynError
 from pkm_dyn.results import write_csv
@@ -46,7 +47,8 @@ from .compare_reactions import format_reaction_table
 from .engines import format_pairs, plot_soft_constraints
 from .engines import json_section as engines_json
 from .harness import ASSUMPTION_FLAGS, ValidationRun, format_ablation, verdict_line
-from .figures import DEFAULT_DPI, parse_formats, save_figure
+from .figure_workers import FigureJob, FigureWorkers
+from .figures import DEFAULT_DPI, parse_formats
 from .plots import ENVELOPE_BINS, plot_ablation, plot_fig3, plot_reaction_residuals, plot_residuals
 
 #: The formats of the full records (``pinocchio_model``, ``joint_reactions``, ``mujoco_model``):
@@ -356,55 +358,85 @@ def _columns_arrays(columns: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
             "values": np.column_stack([np.asarray(columns[n], dtype=float) for n in names])}
 
 
-def _write_files(run: ValidationRun, folder: Path, residuals: str, marker: str, formats: tuple[str, ...],
-                 dpi: float, tables: tuple[str, ...] = ("npz",),
-                 stage_seconds: dict[str, float] | None = None) -> dict[str, Path]:
-    """Every report file into ``folder`` (the staging folder); returns them by name. With
-    ``stage_seconds``, adds the wall time of the figures to ``"report_figures"`` [s]."""
-    paths = {"residuals.json": folder / "residuals.json"}
-    paths["residuals.json"].write_text(residuals)
-    paths["timeseries.csv"] = write_csv(folder / "timeseries.csv", timeseries_columns(run))
+def _study_duration(run) -> Figure:
+    from .study_plots import plot_study_duration
+
+    return plot_study_duration(run.study, run.description.name)
+
+
+def _study_mass_ratio(run) -> Figure:
+    from .study_plots import plot_study_mass_ratio
+
+    return plot_study_mass_ratio(run.study, run.description.name)
+
+
+def figure_jobs(run: ValidationRun, formats: tuple[str, ...]) -> list[FigureJob]:
+    """The report's figures, in the order the report lists them, each with its rough cost."""
     # PNG lines go through their pixel envelope (plots.envelope: the same picture, a fraction of
     # the points); vector formats, which a reader zooms into, get every sample
     bins = ENVELOPE_BINS if set(formats) == {"png"} else None
-    figures = [("forces", lambda r: plot_fig3(r, bins)), ("residuals", lambda r: plot_residuals(r, bins))]
+    # weights: panels, a log-scale panel (more tick labels) counting a little more
+    jobs = [FigureJob("forces", plot_fig3, {"bins": bins}, 6.0),
+            FigureJob("residuals", plot_residuals, {"bins": bins}, 7.0)]
     if run.reactions is not None:
-        paths["joint_reactions.npz"] = _save_npz(folder / "joint_reactions.npz", _reactions_arrays(run))
-        if "csv" in tables:
-            columns = {"time [s]": run.reference.forces.time_s}
-            columns.update(run.candidate.reactions.columns())
-            columns.update(run.reference.reactions.columns())
-            paths["joint_reactions.csv"] = write_csv(folder / "joint_reactions.csv", columns)
-        figures.append(("reaction_residuals", plot_reaction_residuals))
+        jobs.append(FigureJob("reaction_residuals", plot_reaction_residuals, {}, 2.5))
     if run.ablation:
-        figures.append(("ablation", plot_ablation))
+        jobs.append(FigureJob("ablation", plot_ablation, {}, 2.0))
     if run.mujoco is not None and run.mujoco.result.soft is not None:
-        figures.append(("mujoco_soft", plot_soft_constraints))
+        jobs.append(FigureJob("mujoco_soft", plot_soft_constraints, {}, float(run.mujoco.result.F_a.shape[1] + 1)))
     if run.study is not None:
-        from .study_plots import plot_study_duration, plot_study_mass_ratio
+        jobs += [FigureJob("sensitivity_duration", _study_duration, {}, 2.0),
+                 FigureJob("sensitivity_mass_ratio", _study_mass_ratio, {}, 2.0)]
+    return jobs
 
-        figures += [("sensitivity_duration", lambda r: plot_study_duration(r.study, r.description.name)),
-                    ("sensitivity_mass_ratio", lambda r: plot_study_mass_ratio(r.study, r.description.name))]
+
+def _write_files(run: ValidationRun, folder: Path, residuals: str, marker: str, formats: tuple[str, ...],
+                 dpi: float, tables: tuple[str, ...] = ("npz",),
+                 stage_seconds: dict[str, float] | None = None,
+                 workers: FigureWorkers | None = None) -> dict[str, Path]:
+    """Every report file into ``folder`` (the staging folder); returns them by name. The figures
+    are drawn by ``workers`` where ready (:mod:`.figure_workers`), else here. With
+    ``stage_seconds``, adds the wall time of the figures to ``"report_figures"`` [s]."""
+    paths = {"residuals.json": folder / "residuals.json"}
+    files_seconds = [0.0]
+
+    def tables_and_records() -> None:
+        start = time.perf_counter()
+        paths["residuals.json"].write_text(residuals)
+        paths["timeseries.csv"] = write_csv(folder / "timeseries.csv", timeseries_columns(run))
+        if run.reactions is not None:
+            paths["joint_reactions.npz"] = _save_npz(folder / "joint_reactions.npz", _reactions_arrays(run))
+            if "csv" in tables:
+                columns = {"time [s]": run.reference.forces.time_s}
+                columns.update(run.candidate.reactions.columns())
+                columns.update(run.reference.reactions.columns())
+                paths["joint_reactions.csv"] = write_csv(folder / "joint_reactions.csv", columns)
+        # the third engine's record: joint motion, closure forces, residuals
+        if run.mujoco is not None:
+            columns = run.mujoco.result.columns()
+            paths["mujoco_model.npz"] = _save_npz(folder / "mujoco_model.npz", _columns_arrays(columns))
+            if "csv" in tables:
+                paths["mujoco_model.csv"] = write_csv(folder / "mujoco_model.csv", columns)
+        # the reference model's full record: q, v, a of every tree joint, closure forces, residuals
+        paths["pinocchio_model.npz"] = folder / "pinocchio_model.npz"
+        run.reference.save_npz(paths["pinocchio_model.npz"])
+        if "csv" in tables:
+            paths["pinocchio_model.csv"] = folder / "pinocchio_model.csv"
+            run.reference.save_csv(paths["pinocchio_model.csv"])
+        paths["report.md"] = folder / "report.md"
+        paths["report.md"].write_text(report_markdown(run))
+        files_seconds[0] = time.perf_counter() - start
+
     # report.md links the PNGs: they are always written, the other formats beside them
     formats = ("png",) + tuple(f for f in formats if f != "png")
-    for stem, plot in figures:
-        start = time.perf_counter()
-        paths.update(save_figure(plot(run), folder, stem, formats, dpi))
-        if stage_seconds is not None:
-            stage_seconds["report_figures"] = stage_seconds.get("report_figures", 0.0) + time.perf_counter() - start
-    # the reference model's full record: q, v, a of every tree joint, closure forces, residuals
-    if run.mujoco is not None:  # the third engine's record: joint motion, closure forces, residuals
-        columns = run.mujoco.result.columns()
-        paths["mujoco_model.npz"] = _save_npz(folder / "mujoco_model.npz", _columns_arrays(columns))
-        if "csv" in tables:
-            paths["mujoco_model.csv"] = write_csv(folder / "mujoco_model.csv", columns)
-    paths["pinocchio_model.npz"] = folder / "pinocchio_model.npz"
-    run.reference.save_npz(paths["pinocchio_model.npz"])
-    if "csv" in tables:
-        paths["pinocchio_model.csv"] = folder / "pinocchio_model.csv"
-        run.reference.save_csv(paths["pinocchio_model.csv"])
-    paths["report.md"] = folder / "report.md"
-    paths["report.md"].write_text(report_markdown(run))
+    jobs = figure_jobs(run, formats)
+    start = time.perf_counter()
+    workers = workers if workers is not None else FigureWorkers(1)
+    figures = workers.render_all(jobs, run, folder, formats, dpi, local_first=tables_and_records)
+    if stage_seconds is not None:
+        seconds = time.perf_counter() - start - files_seconds[0]
+        stage_seconds["report_figures"] = stage_seconds.get("report_figures", 0.0) + seconds
+    paths.update(figures)
     paths[MARKER] = folder / MARKER
     paths[MARKER].write_text(marker)
     return paths
@@ -413,7 +445,8 @@ def _write_files(run: ValidationRun, folder: Path, residuals: str, marker: str, 
 def write_report(run: ValidationRun, out_dir: Path, record: dict | None = None, *,
                  formats: str | tuple[str, ...] = ("png",), dpi: float = DEFAULT_DPI,
                  tables: str | tuple[str, ...] = ("npz",),
-                 stage_seconds: dict[str, float] | None = None) -> dict[str, Path]:
+                 stage_seconds: dict[str, float] | None = None,
+                 workers: FigureWorkers | None = None) -> dict[str, Path]:
     """Write every report file into a temporary folder beside ``out_dir`` and rename it to
     ``out_dir`` when complete (module docstring); return the files by name, under ``out_dir``.
 
@@ -423,7 +456,9 @@ def write_report(run: ValidationRun, out_dir: Path, record: dict | None = None, 
     formats (``"npz,csv"`` or a tuple; NPZ is always written, :data:`TABLE_FORMATS`).
     ``stage_seconds``: where to add the wall time [s] of the figures (``"report_figures"``) and of
     everything else, tables, JSON and the publication (``"report_files"``), as the benchmark
-    (validation/benchmark.py) reads them.
+    (validation/benchmark.py) reads them. ``workers``: worker processes that draw the costliest
+    figures meanwhile (:class:`~.figure_workers.FigureWorkers`, best started before solving;
+    default none: everything is drawn here).
     Raises :class:`~pkm_dyn.errors.OptionError` for an ``out_dir`` that is not empty and not a
     report, :class:`~pkm_dyn.errors.PkmDynError` naming the path for any other failure to write.
     """
@@ -443,7 +478,7 @@ def write_report(run: ValidationRun, out_dir: Path, record: dict | None = None, 
         target.parent.mkdir(parents=True, exist_ok=True)
         staging = Path(tempfile.mkdtemp(prefix=f".{target.name}.pkm-dyn-tmp-", dir=target.parent))
         staging.chmod(0o777 & ~_umask())  # mkdtemp's 0700 would hide the published report from others
-        paths = _write_files(run, staging, residuals, marker, formats, float(dpi), tables, figure_seconds)
+        paths = _write_files(run, staging, residuals, marker, formats, float(dpi), tables, figure_seconds, workers)
         _publish(staging, target)
         staging = None
     except OSError as err:

@@ -1,0 +1,218 @@
+"""Report figures drawn in worker processes (pkm_dyn/harness/figure_workers.py): the same files
+byte for byte as drawn here, with this process's matplotlib settings; a worker that fails, is
+killed or is not ready only leaves its figure to this process; Ctrl-C and ``close`` leave no
+worker behind; ``--jobs`` is checked."""
+from __future__ import annotations
+
+import os
+import signal
+import time
+from pathlib import Path
+
+import matplotlib
+import pytest
+
+from pkm_dyn.cli import main
+from pkm_dyn.errors import OptionError
+from pkm_dyn.harness import figure_workers
+from pkm_dyn.harness.figure_workers import FigureJob, FigureWorkers, check_processes, render
+from pkm_dyn.harness.harness import run_validation
+from pkm_dyn.harness.report import figure_jobs, run_record, write_report
+
+from .conftest import TRIMULE_SPEC
+
+#: generous: a worker's start-up (imports, font list) takes 1-3 s on the 2-core CI machine
+READY_TIMEOUT_S = 120.0
+
+
+@pytest.fixture(scope="module")
+def small_run():
+    return run_validation("trimule", samples=21, show_progress=False)
+
+
+def ready_workers(processes: int = 2) -> FigureWorkers:
+    workers = FigureWorkers(processes)
+    deadline = time.monotonic() + READY_TIMEOUT_S
+    while workers.ready() < processes - 1:
+        assert time.monotonic() < deadline, "the figure workers did not start"
+        time.sleep(0.05)
+    return workers
+
+
+def _files(folder: Path) -> dict[str, bytes]:
+    # the NPZ records are zip archives stamped with the time of writing: the rest, byte for byte
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if p.suffix != ".npz"}
+
+
+def test_figures_from_a_worker_are_the_same_files(small_run, tmp_path: Path) -> None:
+    record = run_record(small_run)
+    write_report(small_run, tmp_path / "here", record)
+    with ready_workers() as workers:
+        write_report(small_run, tmp_path / "there", record, workers=workers)
+        drawn = list(workers.drawn_by_workers)
+    assert drawn, "no figure was drawn by the worker: the test would prove nothing"
+    here, there = _files(tmp_path / "here"), _files(tmp_path / "there")
+    assert sorted(here) == sorted(there) and {f"{stem}.png" for stem in drawn} <= set(there)
+    for name in here:
+        assert here[name] == there[name], name
+    assert sorted(p.name for p in (tmp_path / "here").iterdir()) == sorted(p.name for p in (tmp_path / "there").iterdir())
+
+
+def test_a_worker_draws_with_this_process_settings(small_run, tmp_path: Path) -> None:
+    job = next(j for j in figure_jobs(small_run, ("png",)) if j.stem == "residuals")
+    settings = {"lines.linewidth": 4.0, "axes.facecolor": "#e0e0f0", "font.size": 7.0}
+    (tmp_path / "default").mkdir()
+    render(job, small_run, tmp_path / "default", ("png",), 60.0)
+    (tmp_path / "here").mkdir()
+    (tmp_path / "there").mkdir()
+    with matplotlib.rc_context(settings):
+        render(job, small_run, tmp_path / "here", ("png",), 60.0)
+        # two jobs: the heavier one goes to the worker while this process draws the other
+        light = FigureJob("light", job.plot, job.options, weight=0.5)
+        with ready_workers() as workers:
+            workers.render_all([light, job], small_run, tmp_path / "there", ("png",), 60.0)
+            assert workers.drawn_by_workers == ["residuals"]
+    here = (tmp_path / "here" / "residuals.png").read_bytes()
+    assert here != (tmp_path / "default" / "residuals.png").read_bytes()  # the settings show in the file
+    assert (tmp_path / "there" / "residuals.png").read_bytes() == here
+
+
+def _fails_outside(run, parent_pid: int):
+    """A figure that can only be drawn in the process ``parent_pid``."""
+    if os.getpid() != parent_pid:
+        raise RuntimeError("drawn in a worker")
+    from pkm_dyn.harness.plots import plot_reaction_residuals
+
+    return plot_reaction_residuals(run)
+
+
+def _always_fails(run):
+    raise ValueError("this figure cannot be drawn")
+
+
+def test_a_figure_a_worker_fails_is_drawn_here(small_run, tmp_path: Path) -> None:
+    jobs = [FigureJob("light", _fails_outside, {"parent_pid": os.getpid()}, 0.5),
+            FigureJob("heavy", _fails_outside, {"parent_pid": os.getpid()}, 9.0)]
+    with ready_workers() as workers:
+        paths = workers.render_all(jobs, small_run, tmp_path, ("png",), 40.0)
+        assert workers.drawn_by_workers == []
+    assert set(paths) == {"light.png", "heavy.png"} and (tmp_path / "heavy.png").stat().st_size > 0
+
+
+def test_a_real_failure_raises_here_as_without_workers(small_run, tmp_path: Path) -> None:
+    jobs = [FigureJob("light", _fails_outside, {"parent_pid": os.getpid()}, 0.5),
+            FigureJob("heavy", _always_fails, {}, 9.0)]
+    with ready_workers() as workers:
+        with pytest.raises(ValueError, match="this figure cannot be drawn"):
+            workers.render_all(jobs, small_run, tmp_path, ("png",), 40.0)
+
+
+def test_a_killed_worker_leaves_its_figures_here(small_run, tmp_path: Path) -> None:
+    jobs = figure_jobs(small_run, ("png",))
+    with ready_workers() as workers:
+        processes = list(workers._pool._processes.values())
+        assert processes
+        for process in processes:
+            os.kill(process.pid, signal.SIGKILL)
+            process.join()
+        paths = workers.render_all(jobs, small_run, tmp_path, ("png",), 40.0)
+        assert workers.drawn_by_workers == []
+    assert set(paths) == {f"{j.stem}.png" for j in jobs}
+    assert all((tmp_path / name).stat().st_size > 0 for name in paths)
+
+
+def _busy(marker: Path, seconds: float) -> None:
+    marker.write_text("started")
+    time.sleep(seconds)
+
+
+def test_workers_ignore_ctrl_c_and_close_stops_them(small_run, tmp_path: Path) -> None:
+    workers = ready_workers()
+    processes = list(workers._pool._processes.values())
+    # the terminal sends Ctrl-C to the whole process group: only this process handles it
+    assert workers._pool.submit(signal.getsignal, signal.SIGINT).result() == signal.SIG_IGN
+    busy = tmp_path / "busy"
+    workers._pool.submit(_busy, busy, 60.0)  # a worker busy with a long figure is not waited for
+    deadline = time.monotonic() + READY_TIMEOUT_S
+    while not busy.exists():
+        assert time.monotonic() < deadline, "the worker did not start its job"
+        time.sleep(0.05)
+    start = time.monotonic()
+    workers.close()
+    # 20 s: terminating and reaping a process takes well under a second; waiting for the busy
+    # worker instead would take the full 60 s
+    assert time.monotonic() - start < 20.0
+    assert processes and not any(p.is_alive() for p in processes)
+    assert workers.ready() == 0
+    workers.close()  # twice is harmless
+
+
+def test_ctrl_c_here_stops_the_workers(small_run, tmp_path: Path) -> None:
+    def interrupted(run):
+        raise KeyboardInterrupt
+
+    jobs = [FigureJob("here", interrupted, {}, 0.5)] + figure_jobs(small_run, ("png",))
+    workers = ready_workers()
+    processes = list(workers._pool._processes.values())
+    with pytest.raises(KeyboardInterrupt):
+        workers.render_all(jobs, small_run, tmp_path, ("png",), 40.0)
+    # stopped before the interrupt went on: none of them can write into the folder any more
+    assert not any(p.is_alive() for p in processes)
+
+
+def test_no_worker_draws_before_it_is_ready(small_run, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    with FigureWorkers(2) as workers:
+        monkeypatch.setattr(workers, "ready", lambda: 0)  # a worker still importing
+        paths = workers.render_all(figure_jobs(small_run, ("png",)), small_run, tmp_path, ("png",), 40.0)
+        assert workers.drawn_by_workers == [] and len(paths) == 3
+
+
+def test_one_process_starts_no_worker(small_run, tmp_path: Path) -> None:
+    with FigureWorkers(1) as workers:
+        assert workers._pool is None and workers.ready() == 0
+        workers.render_all(figure_jobs(small_run, ("png",)), small_run, tmp_path, ("png",), 40.0)
+        assert workers.drawn_by_workers == []
+
+
+def test_the_default_is_one_worker_on_a_multi_core_machine(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(figure_workers.os, "cpu_count", lambda: 8)
+    assert check_processes(None) == 2
+    monkeypatch.setattr(figure_workers.os, "cpu_count", lambda: 1)
+    assert check_processes(None) == 1
+    monkeypatch.setattr(figure_workers.os, "cpu_count", lambda: None)  # unknown: no worker
+    assert check_processes(None) == 1
+
+
+@pytest.mark.parametrize("value", [0, -1, 65, True, 2.0, "2"])
+def test_a_bad_process_count_names_the_option(value) -> None:
+    with pytest.raises(OptionError, match=r"^--jobs: expects a whole number of processes from 1"):
+        check_processes(value)
+
+
+@pytest.mark.parametrize("value, fragment", [("0", "--jobs: expects a whole number of processes from 1"),
+                                             ("65", "--jobs: expects a whole number"),
+                                             ("two", "argument --jobs: invalid int value: 'two'")])
+def test_cli_jobs_is_checked_before_solving(value: str, fragment: str, tmp_path: Path,
+                                            capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "report"
+    argv = ["validate", str(TRIMULE_SPEC), "--samples", "5", "--out", str(out), "--jobs", value, "--quiet"]
+    try:
+        code = main(argv)
+    except SystemExit as exit_:  # argparse's own type check exits (the CLI's usage errors)
+        code = exit_.code
+    assert code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and fragment in err and "Traceback" not in err, err
+    assert not out.exists()
+
+
+def test_cli_reports_are_the_same_with_one_or_two_processes(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    for jobs in ("1", "2"):
+        assert main(["validate", str(TRIMULE_SPEC), "--samples", "9", "--out", str(tmp_path / jobs), "--jobs", jobs,
+                     "--quiet"]) == 0
+    capsys.readouterr()
+    one, two = _files(tmp_path / "1"), _files(tmp_path / "2")
+    assert sorted(one) == sorted(two)
+    for name in one:
+        if name != "run.json":  # the command line, date and timings differ
+            assert one[name] == two[name], name
