@@ -24,7 +24,8 @@ def test_benchmark_prints_every_part(capsys: pytest.CaptureFixture[str]) -> None
         parts = line.rsplit(None, 3)
         stages[parts[0]] = float(parts[1])
     for name in ("setup", "pinocchio positions", "pinocchio kinematics", "pinocchio dynamics", "screw positions",
-                 "screw kinematics", "screw dynamics", "comparison", "report files", "report figures"):
+                 "screw kinematics", "screw dynamics", "comparison", "report files", "report figures",
+                 "starting workers", "stopping workers", "other"):
         assert stages[name] >= 0.0, name
     assert stages["pinocchio positions"] > 0.0 and stages["screw dynamics"] > 0.0 and stages["report figures"] > 0.0
     total = stages.pop("total")

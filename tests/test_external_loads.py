@@ -18,7 +18,7 @@ from pkm_dyn.mechanisms import trimule
 from pkm_dyn.screw.dynamics import PaperAssumptions
 from pkm_dyn.trajectory import TaskSamples, description_samples
 
-from .conftest import TRIMULE_DIR, edit
+from .conftest import TRIMULE_DIR, assert_generated_text, edit
 from .test_screw_dynamics import _closed_form_W, _energy
 
 LOADED = TRIMULE_DIR / "trimule_loaded.yaml"
@@ -290,7 +290,8 @@ def test_a_csv_that_does_not_cover_the_trajectory_is_named(trimule_copy: Path, c
 
 
 def test_the_generator_writes_the_loaded_sidecar() -> None:
-    assert LOADED.read_text() == trimule.build_loaded_sidecar(), "regenerate with: python -m pkm_dyn.mechanisms.trimule urdf/trimule"
+    assert_generated_text(LOADED.read_text(), trimule.build_loaded_sidecar(),
+                          "regenerate with: python -m pkm_dyn.mechanisms.trimule urdf/trimule")
     description = load_description(LOADED)
     assert description.urdf_path == str((TRIMULE_DIR / "trimule.urdf").resolve())
     assert description.loads.process_wrench.wrench[2] == pytest.approx(-trimule.DRILL_THRUST_N)

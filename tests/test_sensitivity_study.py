@@ -16,6 +16,8 @@ from pkm_dyn.harness.harness import prepare_validation, solve_validation
 from pkm_dyn.harness.study import generated_description, run_study, shares_of
 from pkm_dyn.mechanisms import trimule
 
+from .conftest import assert_generated_text
+
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
@@ -26,8 +28,9 @@ def _paper_run(parameters, duration_s: float, samples: int = 41):
 
 def test_the_default_parameters_are_the_shipped_files() -> None:
     folder = Path(trimule.__file__).resolve().parents[2] / "urdf" / "trimule"
-    assert trimule.build_urdf("full", trimule.FullParameters()) == (folder / "trimule_full.urdf").read_text()
-    assert trimule.build_sidecar("full", parameters=trimule.FullParameters()) == (folder / "trimule_full.yaml").read_text()
+    assert_generated_text((folder / "trimule_full.urdf").read_text(), trimule.build_urdf("full", trimule.FullParameters()))
+    assert_generated_text((folder / "trimule_full.yaml").read_text(),
+                          trimule.build_sidecar("full", parameters=trimule.FullParameters()))
     # the README's numbers: 6.9 kg of S-joint bodies, 2.4 kg of sockets, against an 80 kg platform
     p = trimule.FullParameters()
     assert 3 * p.s_joint_mass_kg == pytest.approx(6.9) and p.socket_mass_kg == pytest.approx(2.4)

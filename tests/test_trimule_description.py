@@ -9,7 +9,9 @@ import yourdfpy
 from pkm_dyn.description import link_placements, load_description
 from pkm_dyn.mechanisms import trimule
 
-from .conftest import TRIMULE_DIR, TRIMULE_SPEC
+from .conftest import TRIMULE_DIR, TRIMULE_SPEC, assert_generated_text
+
+REGENERATE = "regenerate with: python -m pkm_dyn.mechanisms.trimule urdf/trimule"
 
 # Table 2: link -> (mass [kg], diag inertia at the centre of mass [kg m^2], r_C [m])
 TABLE_2 = {
@@ -130,18 +132,17 @@ def test_shared_frame_names_the_owner_of_the_rotary_frame() -> None:
 @pytest.mark.parametrize("variant", trimule.VARIANTS)
 def test_committed_files_are_current(variant: str) -> None:
     stem = trimule.FILE_STEMS[variant]
-    assert (TRIMULE_DIR / f"{stem}.urdf").read_text() == trimule.build_urdf(variant), (
-        "regenerate with: python -m pkm_dyn.mechanisms.trimule urdf/trimule")
-    assert (TRIMULE_DIR / f"{stem}.yaml").read_text() == trimule.build_sidecar(variant)
+    assert_generated_text((TRIMULE_DIR / f"{stem}.urdf").read_text(), trimule.build_urdf(variant), REGENERATE)
+    assert_generated_text((TRIMULE_DIR / f"{stem}.yaml").read_text(), trimule.build_sidecar(variant), REGENERATE)
 
 
 def test_committed_csv_variant_is_current() -> None:
-    # trimule_csv.yaml: text-equal like the others; trimule_csv.csv: the same header and comment,
+    # trimule_csv.yaml: like the others; trimule_csv.csv: the same header and comment,
     # values equal to 1e-12 relative (the file's 12 significant digits; a platform whose libm
     # differs in the last ulp may round a 12th digit the other way)
     stem = trimule.CSV_STEM
-    assert (TRIMULE_DIR / f"{stem}.yaml").read_text() == trimule.build_sidecar("paper", csv=True), (
-        "regenerate with: python -m pkm_dyn.mechanisms.trimule urdf/trimule")
+    assert_generated_text((TRIMULE_DIR / f"{stem}.yaml").read_text(), trimule.build_sidecar("paper", csv=True),
+                          REGENERATE)
     committed = (TRIMULE_DIR / f"{stem}.csv").read_text().splitlines()
     generated = trimule.build_csv_trajectory().splitlines()
     assert committed[:2] == generated[:2] and len(committed) == len(generated)

@@ -6,10 +6,12 @@ is measured here, not in timed tests). Four parts, all in one run:
 
 1. the TriMule (or the description given) at each ``--samples``: each solver's microseconds a
    sample and the whole ``validate`` (loading, both solvers, the comparison and the report
-   folder written to a temporary directory), best of ``--repeat``;
+   folder written to a temporary directory, its figures shared with ``--jobs`` processes as
+   ``pkm-dyn validate`` shares them), best of ``--repeat``;
 2. the share of each stage of that whole ``validate`` at the largest sample count: setup
    (descriptions, models, home checks), each solver's positions, kinematics and dynamics, the
-   comparison, and the report (files: JSON, CSV, NPZ, markdown; figures);
+   comparison, and the report (files: JSON, CSV, NPZ, markdown; figures: the wall time they add
+   after the files, the workers' share drawn meanwhile; stopping the workers);
 3. every shipped description at ``--each-samples``: each solver's microseconds a sample, and the
    ratio to a minimal Python loop of ``pin.rnea`` over the same states (the Pinocchio model's q,
    v, a): the floor a Python user of Pinocchio hits with one call a sample;
@@ -18,6 +20,8 @@ is measured here, not in timed tests). Four parts, all in one run:
 from __future__ import annotations
 
 import argparse
+import os
+import platform
 import tempfile
 import time
 from collections.abc import Callable, Sequence
@@ -31,6 +35,7 @@ if __package__ in (None, ""):  # run as a script: make the repository importable
 from pkm_dyn import pinocchio_model, screw  # noqa: E402
 from pkm_dyn.description import load_description  # noqa: E402
 from pkm_dyn.description.catalog import shipped_descriptions  # noqa: E402
+from pkm_dyn.harness.figure_workers import FigureWorkers, check_processes  # noqa: E402
 from pkm_dyn.harness.harness import default_spec, prepare_validation, solve_validation  # noqa: E402
 from pkm_dyn.harness.report import write_report  # noqa: E402
 from pkm_dyn.pinocchio_model.floor import rnea_loop_seconds  # noqa: E402
@@ -39,6 +44,18 @@ from pkm_dyn.trajectory import description_samples  # noqa: E402
 #: The solvers' stages, as both report them (``stage_seconds`` of ``screw.solve`` and
 #: ``pinocchio_model.solve``).
 STAGES = ("positions", "kinematics", "dynamics")
+
+
+def _cpu_name() -> str:
+    """The processor's name as Linux gives it (``/proc/cpuinfo``), else as Python does: the
+    figures below are only comparable on like machines."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine() or "unknown processor"
 
 
 def _best_of(repeat: int, function: Callable[[], object]) -> float:
@@ -50,12 +67,30 @@ def _best_of(repeat: int, function: Callable[[], object]) -> float:
     return best
 
 
-def _whole_validate(spec, count: int) -> dict[str, float]:
-    """One whole ``validate`` (as ``pkm-dyn validate`` runs it, without printing): its stages [s]."""
+def _whole_validate(spec, count: int, processes: int) -> dict[str, float]:
+    """One whole ``validate`` (as ``pkm-dyn validate`` runs it, without printing, its figures
+    shared with ``processes`` processes): its stages [s]; ``total`` is the wall time."""
     stages: dict[str, float] = {}
-    start = time.perf_counter()
+    begin = start = time.perf_counter()
     setup = prepare_validation(spec, samples=count)
     stages["setup"] = time.perf_counter() - start
+    start = time.perf_counter()
+    workers = FigureWorkers(processes)  # started where the CLI starts them: after the inputs are checked
+    stages["starting workers"] = time.perf_counter() - start
+    try:
+        _solve_and_report(setup, stages, workers)
+    finally:
+        start = time.perf_counter()
+        workers.close()
+        stages["stopping workers"] = time.perf_counter() - start
+    total = time.perf_counter() - begin
+    stages["other"] = total - sum(stages.values())  # the temporary report folder, this function's own steps
+    stages["total"] = total
+    return stages
+
+
+def _solve_and_report(setup, stages: dict[str, float], workers: FigureWorkers) -> None:
+    """The solve, the comparison and the report of :func:`_whole_validate`, their stages into ``stages`` [s]."""
     start = time.perf_counter()
     run = solve_validation(setup, show_progress=False)
     solve = time.perf_counter() - start
@@ -69,16 +104,14 @@ def _whole_validate(spec, count: int) -> dict[str, float]:
     stages["comparison"] = solve - solved
     report: dict[str, float] = {}
     with tempfile.TemporaryDirectory() as folder:
-        write_report(run, Path(folder) / "report", stage_seconds=report)
+        write_report(run, Path(folder) / "report", stage_seconds=report, workers=workers)
     stages["report files"] = report["report_files"]
     stages["report figures"] = report["report_figures"]
-    stages["total"] = sum(stages.values())
-    return stages
 
 
-def _trimule_table(spec, counts: Sequence[int], repeat: int) -> dict[str, float]:
+def _trimule_table(spec, counts: Sequence[int], repeat: int, processes: int) -> dict[str, float]:
     description = load_description(spec)
-    print(f"{description.name}; best of {repeat}")
+    print(f"{description.name}; best of {repeat}; the report's figures on {processes} process(es)")
     header = (f"{'samples':>8} {'pinocchio [us/sample]':>22} {'screw [us/sample]':>18} {'pin/screw':>10} "
               f"{'validate [s]':>13} {'validate [us/sample]':>21}")
     print(header)
@@ -93,7 +126,7 @@ def _trimule_table(spec, counts: Sequence[int], repeat: int) -> dict[str, float]
         t_screw = _best_of(runs, lambda: screw.solve(description, task, model=screw_model))
         best = None
         for _ in range(runs):
-            measured = _whole_validate(spec, count)
+            measured = _whole_validate(spec, count, processes)
             if best is None or measured["total"] < best["total"]:
                 best = measured
         stages = best
@@ -149,6 +182,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("spec", nargs="?", default=None, help="description of parts 1-2 (default: the TriMule)")
     parser.add_argument("--samples", type=int, nargs="+", default=[1000, 10000])
     parser.add_argument("--repeat", type=int, default=3, help="best of this many runs")
+    parser.add_argument("--jobs", type=int, default=None,
+                        help="processes for the report's figures, as pkm-dyn validate --jobs (default: its default)")
     parser.add_argument("--each-samples", type=int, default=2000,
                         help="samples of every shipped description in part 3 (0: skip it)")
     parser.add_argument("--sweep", choices=("yes", "no", "only"), default="yes",
@@ -157,8 +192,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.sweep == "only":
         _sweep_benchmark()
         return 0
+    processes = check_processes(args.jobs)
+    print(f"machine: {_cpu_name()}, {os.cpu_count()} cores; Python {platform.python_version()}")
     spec = args.spec or default_spec("exact")
-    stages = _trimule_table(spec, args.samples, args.repeat)
+    stages = _trimule_table(spec, args.samples, args.repeat, processes)
     _stage_table(stages, args.samples[-1])
     if args.each_samples > 0:
         _each_description(args.each_samples, args.repeat)
