@@ -22,6 +22,8 @@ from pkm_dyn.description.model import Description
 from pkm_dyn.description.tree import link_placements
 from pkm_dyn.trajectory import description_samples
 
+from .conftest import assert_generated_text
+
 ROOT = Path(__file__).resolve().parents[1]
 
 #: mechanism module -> (folder, stem). Each module has ``files()`` and ``bodies()``.
@@ -235,7 +237,7 @@ def test_committed_files_are_current(name: str) -> None:
     module = importlib.import_module(f"pkm_dyn.mechanisms.{name}")
     for file_name, text in module.files().items():
         committed = (ROOT / folder / file_name).read_text()
-        assert committed == text, f"{folder}/{file_name} is stale: run python -m pkm_dyn.mechanisms.{name} {folder}"
+        assert_generated_text(committed, text, f"{folder}/{file_name} is stale: run python -m pkm_dyn.mechanisms.{name} {folder}")
 
 
 @pytest.mark.parametrize("name", NAMES)

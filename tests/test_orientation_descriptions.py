@@ -24,6 +24,8 @@ from pkm_dyn.screw.chains import compile_description
 from pkm_dyn.screw.dynamics import PaperAssumptions, dynamic_bodies
 from pkm_dyn.trajectory import description_samples, description_trajectory
 
+from .conftest import assert_generated_text
+
 ROOT = Path(__file__).resolve().parents[1]
 SPECS = {
     "spherical_3rrr": ROOT / "urdf" / "spherical_3rrr" / "spherical_3rrr.yaml",
@@ -183,12 +185,14 @@ def test_spherical_committed_files_are_current() -> None:
     module = importlib.import_module("pkm_dyn.mechanisms.spherical_3rrr")
     for file_name, text in module.files().items():
         committed = (SPHERICAL.parent / file_name).read_text()
-        assert committed == text, f"urdf/spherical_3rrr/{file_name} is stale: run python -m pkm_dyn.mechanisms.spherical_3rrr urdf/spherical_3rrr"
+        assert_generated_text(committed, text, f"urdf/spherical_3rrr/{file_name} is stale: run python -m "
+                                               "pkm_dyn.mechanisms.spherical_3rrr urdf/spherical_3rrr")
 
 
 def test_stewart_pose_committed_file_is_current() -> None:
     module = importlib.import_module("pkm_dyn.mechanisms.stewart")
-    assert (SPECS["stewart_pose"]).read_text() == module.files()["stewart_pose.yaml"], "run python -m pkm_dyn.mechanisms.stewart urdf/stewart"
+    assert_generated_text(SPECS["stewart_pose"].read_text(), module.files()["stewart_pose.yaml"],
+                          "run python -m pkm_dyn.mechanisms.stewart urdf/stewart")
 
 
 def test_spherical_every_axis_passes_through_the_centre() -> None:
