@@ -16,8 +16,8 @@ from pkm_dyn.description import load_description
 from pkm_dyn.screw import compile_description, solve
 from pkm_dyn.screw import position
 from pkm_dyn.screw.kinematics import GRAM_CONDITION_LIMIT, condition_numbers
-from pkm_dyn.screw.position import least_squares, least_squares_one, link_placements, residual_jacobian, residual_rates, residuals, \
-    solve_positions
+from pkm_dyn.screw.position import least_squares, least_squares_one, link_placements, link_placements_one, \
+    residual_jacobian, residual_jacobian_one, residual_rates, residuals, residuals_one, solve_positions
 from pkm_dyn.trajectory import description_samples
 
 from .test_screw_position import _check_closed_form
@@ -89,6 +89,49 @@ def test_residual_rates_are_the_jacobian_times_the_rates() -> None:
         kinds |= {"angle task"} if model.rows.angular_tasks else set()
         kinds |= {"prismatic"} if model.rows.any_prismatic else set()
     assert kinds == {"weld", "angle task", "prismatic"}
+
+
+@pytest.mark.parametrize("spec", SPECS, ids=IDS)
+def test_one_sample_routes_are_the_batched_ones(spec: Path) -> None:
+    """The sequential pass's one-sample forward kinematics, residuals and residual Jacobian
+    (Python floats; the batched functions themselves for weld closures and angle tasks) equal
+    the batched functions at seeded random joint positions and targets of every description:
+    the same products in the same order, so equal to round-off of the libm sine and cosine and
+    of a dot product's summation order, ~1e-16 of entries ~1 (1e-14 catches a wrong term, sign,
+    lever or component, which change entries by ~0.01-1)."""
+    description = load_description(spec)
+    model = compile_description(description)
+    rng = np.random.default_rng(13)
+    n = len(model.joint_names)
+    targets = description_samples(description, samples=4).position
+    for k in range(targets.shape[0]):
+        q = description.home_vector() + rng.uniform(-0.3, 0.3, n)
+        R, p = link_placements(model, q[None, :])
+        R_one, p_one = link_placements_one(model, q)
+        assert R_one.shape == R.shape and p_one.shape == p.shape
+        np.testing.assert_allclose(R_one, R, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(p_one, p, rtol=0, atol=1e-14)
+        x = targets[k:k + 1] + rng.uniform(-0.01, 0.01, targets[k:k + 1].shape)
+        np.testing.assert_allclose(residuals_one(model, R, p, x), residuals(model, R, p, x), rtol=0, atol=1e-14)
+        J = residual_jacobian(model, R, p)
+        np.testing.assert_allclose(residual_jacobian_one(model, R, p), J, rtol=0, atol=1e-14 * np.abs(J).max())
+
+
+def test_one_sample_routes_cover_every_kind_of_link_and_row() -> None:
+    """The descriptions above give the one-sample routes revolute, prismatic, fixed and rotated
+    links, and the Python-float residual rows both square and tall (redundant) Jacobians with
+    revolute and prismatic pairs; the weld and angle-task descriptions the batched fallback."""
+    kinds, rows = set(), set()
+    for spec in SPECS:
+        model = compile_description(load_description(spec))
+        kinds |= {step[3] for step in model.steps} | {"prismatic" for step in model.steps if step[8] >= 0}
+        scalar = position._scalar_rows(model)
+        rows |= {("scalar" if scalar else "batched", "tall" if model.rows.count > len(model.joint_names) else "square")}
+        if scalar and model.rows.any_prismatic:
+            rows.add("scalar prismatic")
+    from pkm_dyn.screw.chains import STEP_PLAIN, STEP_REVOLUTE, STEP_ROTATED
+    assert kinds == {STEP_PLAIN, STEP_ROTATED, STEP_REVOLUTE, "prismatic"}
+    assert {("scalar", "square"), ("scalar", "tall"), ("batched", "square"), "scalar prismatic"} <= rows
 
 
 def test_least_squares_step_is_the_pseudo_inverse_solution() -> None:

@@ -40,6 +40,18 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
+def rows_times(rows: np.ndarray, matrix: np.ndarray) -> np.ndarray:
+    """``x^T M`` of each row ``x`` (..., k, 3) by the 3x3 matrix ``M`` (..., 3, 3) of the same
+    stack (``rows @ matrix``), by components: ``x_0 M[0] + x_1 M[1] + x_2 M[2]``. For stacks
+    of many tiny matrices numpy's ``matmul`` costs several times this."""
+    x = np.asarray(rows, dtype=float)
+    M = np.asarray(matrix, dtype=float)[..., None, :, :]
+    out = x[..., 0, None] * M[..., 0, :]
+    out += x[..., 1, None] * M[..., 1, :]
+    out += x[..., 2, None] * M[..., 2, :]
+    return out
+
+
 def revolute_twist(axis: np.ndarray, point: np.ndarray, reference: np.ndarray) -> np.ndarray:
     """Unit twist of a revolute joint with unit ``axis`` s through ``point`` r, referred to
     ``reference`` A: ``((r - A) x s; s)``. All in the same axes [m]; shapes (..., 3) -> (..., 6)."""

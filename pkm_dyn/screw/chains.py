@@ -182,6 +182,45 @@ def tree_levels(link_parent: np.ndarray, link_joint: np.ndarray, joint_is_prisma
     return tuple(levels)
 
 
+#: One link of :func:`link_steps`: (link, parent, origin offset (3,), kind, joint, origin rotation
+#: (9,), ``R_origin [s x]`` (9,), ``R_origin [s x]^2`` (9,), prismatic joint or -1, prismatic axis
+#: (3,), zeros without one), every entry a Python int, float or tuple of floats (row-major 3x3 matrices).
+LinkStep = tuple[int, int, tuple[float, ...], int, int, tuple[float, ...], tuple[float, ...], tuple[float, ...], int,
+                 tuple[float, ...]]
+#: ``LinkStep`` kinds: the link's rotation is its parent's (identity origin rotation, no revolute
+#: joint), its parent's times the origin rotation, or that times the revolute joint's rotation.
+STEP_PLAIN, STEP_ROTATED, STEP_REVOLUTE = 0, 1, 2
+
+
+def link_steps(levels: tuple[TreeLevel, ...], revolutes: RevoluteStack) -> tuple[LinkStep, ...]:
+    """The tree's links as Python scalars, level by level (parents first), for the one-sample
+    forward kinematics of the sequential pass (:func:`.position.link_placements_one`): the same
+    terms :func:`.position.link_placements` takes from the levels' arrays."""
+    steps = []
+    for level in levels:
+        revolute = {int(k): level.revolute_slice.start + r for r, k in enumerate(level.revolute)}
+        prismatic = {int(k): r for r, k in enumerate(level.prismatic)}
+        rotated = {int(k) for k in level.rotated}
+        for k, link in enumerate(level.links):
+            origin, joint, ax, ax2 = (), -1, (), ()
+            if k in revolute:
+                r = revolute[k]
+                kind, joint = STEP_REVOLUTE, int(revolutes.joints[r])
+                origin = tuple(revolutes.origin_R[r].ravel().tolist())
+                ax, ax2 = tuple(revolutes.axis_cross[r].ravel().tolist()), tuple(revolutes.axis_cross2[r].ravel().tolist())
+            elif k in rotated:
+                kind, origin = STEP_ROTATED, tuple(level.origin_R[k].ravel().tolist())
+            else:
+                kind = STEP_PLAIN
+            slide, axis = -1, (0.0, 0.0, 0.0)
+            if k in prismatic:
+                slide = int(level.prismatic_joints[prismatic[k]])
+                axis = tuple(level.prismatic_axis[prismatic[k]].tolist())
+            offset = tuple(float(level.origin_p[k, c]) if c in level.offset_components else 0.0 for c in range(3))
+            steps.append((int(link), int(level.parents[k]), offset, kind, joint, origin, ax, ax2, slide, axis))
+    return tuple(steps)
+
+
 def revolute_stack(levels: tuple[TreeLevel, ...]) -> RevoluteStack:
     """The levels' revolute links stacked in level order (:class:`RevoluteStack`)."""
     def cat(name: str, shape: tuple[int, ...]) -> np.ndarray:
@@ -362,6 +401,8 @@ class ScrewModel:
     rows: ResidualRows | None = None
     #: every revolute link's Rodrigues terms, stacked (:func:`revolute_stack`)
     revolutes: RevoluteStack | None = None
+    #: the links as Python scalars for the one-sample forward kinematics (:func:`link_steps`)
+    steps: tuple[LinkStep, ...] = ()
 
     def link_index(self, name: str) -> int:
         return self.link_names.index(name)
@@ -472,6 +513,7 @@ def compile_description(description: Description) -> ScrewModel:
 
     levels = tree_levels(link_parent, link_joint, joint_is_prismatic, origin_R, origin_p, axis_local, axis_cross,
                          axis_cross2)
+    revolutes = revolute_stack(levels)
     return ScrewModel(
         description=desc,
         joint_names=joint_names,
@@ -496,7 +538,7 @@ def compile_description(description: Description) -> ScrewModel:
         actuated=tuple(actuated_at[name] for name in desc.actuated_joints),
         virtual=tuple(virtual_at[vj.name] for _, vj in desc.virtual_joints),
         armature=_frozen(np.array([desc.armature.get(name, 0.0) for name in desc.actuated_joints], dtype=float)),
-        levels=levels, revolutes=revolute_stack(levels),
+        levels=levels, revolutes=revolutes, steps=link_steps(levels, revolutes),
         rows=residual_rows(closures, task_links, moved_by, joint_is_prismatic, link_joint, axis_local, tasks.kinds,
                            tasks.axes),
     )

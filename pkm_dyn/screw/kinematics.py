@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import DescriptionError, SingularityError
-from .algebra import adjoint, cross, lie_bracket, normalize_wrench, unit_force
+from .algebra import adjoint, cross, lie_bracket, normalize_wrench, rows_times, unit_force
 from .chains import PLATFORM, Body, ScrewModel
 from .position import link_placements
 from .task import angular_drift, task_rate_rows
@@ -524,14 +524,14 @@ def body_motions(model: ScrewModel, config: Configuration, motion: Motion, bodie
                                    + motion.terms_all[:, li].take(ja, axis=1))
     R_KL = config.link_R.take(links, axis=1)
     # r = R_LK (A - p_L), as a row: (A - p_L)^T R_KL
-    r = ((config.reference_K[:, None, :] - config.link_p.take(links, axis=1))[..., None, :] @ R_KL)[..., 0, :]
+    r = rows_times((config.reference_K[:, None, :] - config.link_p.take(links, axis=1))[..., None, :], R_KL)[..., 0, :]
     return R_KL, r, adjoint_apply(R_KL, r, twist_K), adjoint_apply(R_KL, r, accelerator_K)
 
 
 def adjoint_apply(R_KL: np.ndarray, r: np.ndarray, twist: np.ndarray) -> np.ndarray:
     """``Ad $`` (..., 6) without forming ``Ad`` (rotation ``R_LK = R_KL^T``, offset r):
     ``(R_LK v + r x (R_LK w); R_LK w)``, the rotations as row products ``(v^T; w^T) R_KL``."""
-    both = (twist.reshape(twist.shape[:-1] + (2, 3)) @ R_KL).reshape(twist.shape)
+    both = rows_times(twist.reshape(twist.shape[:-1] + (2, 3)), R_KL).reshape(twist.shape)
     both[..., :3] += cross(r, both[..., 3:])
     return both
 
@@ -541,7 +541,7 @@ def adjoint_transpose_apply(R_KL: np.ndarray, r: np.ndarray, wrench: np.ndarray)
     ``(R_KL f; R_KL (m - r x f))`` for ``h = (f; m)`` (a wrench in the body frame to K' about A)."""
     both = np.array(wrench, dtype=float)
     both[..., 3:] -= cross(r, both[..., :3])
-    return (both.reshape(both.shape[:-1] + (2, 3)) @ np.swapaxes(R_KL, -1, -2)).reshape(both.shape)
+    return rows_times(both.reshape(both.shape[:-1] + (2, 3)), np.swapaxes(R_KL, -1, -2)).reshape(both.shape)
 
 
 __all__ = [

@@ -20,7 +20,9 @@ Frames: positions in K [m], rotations K <- link; joint positions [rad or m].
 """
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
+from itertools import chain
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,7 +30,7 @@ import numpy as np
 from ..errors import WorkspaceError
 from ..trajectory import TaskSamples
 from .algebra import cross, skew
-from .chains import ScrewModel
+from .chains import STEP_PLAIN, STEP_REVOLUTE, ScrewModel
 from .task import POSITION, check_task_poses, task_rate_rows, task_residuals
 
 #: Residual below which a Newton iterate is an assembly, and the floor every solved sample must
@@ -122,6 +124,47 @@ def link_placements(model: ScrewModel, q: np.ndarray) -> tuple[np.ndarray, np.nd
         R[:, level.links] = Rk
         p[:, level.links] = pk
     return R, p
+
+
+def link_placements_one(model: ScrewModel, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`link_placements` of one sample, ``q`` (n,) -> ``R`` (1, L, 3, 3), ``p`` (1, L, 3):
+    the same products in the same order on Python floats (``ScrewModel.steps``), link by link,
+    for the sequential pass, where the batched version's many small numpy calls cost several
+    times the arithmetic."""
+    angles = np.asarray(q, dtype=float).reshape(-1).tolist()
+    n_links = len(model.link_names)
+    R: list = [None] * n_links
+    p: list = [None] * n_links
+    R[0], p[0] = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0)
+    sin, cos = math.sin, math.cos
+    for link, parent, (o0, o1, o2), kind, joint, origin, ax, ax2, slide, (s0, s1, s2) in model.steps:
+        a0, a1, a2, a3, a4, a5, a6, a7, a8 = Rp = R[parent]
+        x, y, z = p[parent]
+        x, y, z = x + a0 * o0 + a1 * o1 + a2 * o2, y + a3 * o0 + a4 * o1 + a5 * o2, z + a6 * o0 + a7 * o1 + a8 * o2
+        if kind == STEP_PLAIN:
+            Rk = Rp
+        else:
+            if kind == STEP_REVOLUTE:  # Rodrigues: R_origin + sin q R_origin [s x] + (1 - cos q) R_origin [s x]^2
+                sq, cq = sin(angles[joint]), 1.0 - cos(angles[joint])
+                b0, b1, b2, b3, b4, b5, b6, b7, b8 = origin
+                k0, k1, k2, k3, k4, k5, k6, k7, k8 = ax
+                m0, m1, m2, m3, m4, m5, m6, m7, m8 = ax2
+                b0, b1, b2 = b0 + sq * k0 + cq * m0, b1 + sq * k1 + cq * m1, b2 + sq * k2 + cq * m2
+                b3, b4, b5 = b3 + sq * k3 + cq * m3, b4 + sq * k4 + cq * m4, b5 + sq * k5 + cq * m5
+                b6, b7, b8 = b6 + sq * k6 + cq * m6, b7 + sq * k7 + cq * m7, b8 + sq * k8 + cq * m8
+            else:
+                b0, b1, b2, b3, b4, b5, b6, b7, b8 = origin
+            Rk = (a0 * b0 + a1 * b3 + a2 * b6, a0 * b1 + a1 * b4 + a2 * b7, a0 * b2 + a1 * b5 + a2 * b8,
+                  a3 * b0 + a4 * b3 + a5 * b6, a3 * b1 + a4 * b4 + a5 * b7, a3 * b2 + a4 * b5 + a5 * b8,
+                  a6 * b0 + a7 * b3 + a8 * b6, a6 * b1 + a7 * b4 + a8 * b7, a6 * b2 + a7 * b5 + a8 * b8)
+        if slide >= 0:
+            d = angles[slide]
+            x += (Rk[0] * s0 + Rk[1] * s1 + Rk[2] * s2) * d
+            y += (Rk[3] * s0 + Rk[4] * s1 + Rk[5] * s2) * d
+            z += (Rk[6] * s0 + Rk[7] * s1 + Rk[8] * s2) * d
+        R[link], p[link] = Rk, (x, y, z)
+    return (np.fromiter(chain.from_iterable(R), float, 9 * n_links).reshape(1, n_links, 3, 3),
+            np.fromiter(chain.from_iterable(p), float, 3 * n_links).reshape(1, n_links, 3))
 
 
 def joint_axes(model: ScrewModel, R: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -232,6 +275,62 @@ def residual_jacobian(model: ScrewModel, R: np.ndarray, p: np.ndarray) -> np.nda
             (linear_ext[:, cells] * lin[:, angle, None, :]).sum(axis=-1)
             + (angular[:, cells] * ang[:, angle, None, :]).sum(axis=-1))
     return out
+
+
+def _scalar_rows(model: ScrewModel) -> bool:
+    """Whether :func:`residuals_one` and :func:`residual_jacobian_one` take the Python-float
+    route: every closure a point closure and every task coordinate a position (the weld
+    rotation rows and the angles, the only wrapped coordinates, keep the batched functions)."""
+    return not model.rows.weld.size and not model.rows.angular_tasks
+
+
+def residuals_one(model: ScrewModel, R: np.ndarray, p: np.ndarray, task_m: np.ndarray) -> np.ndarray:
+    """:func:`residuals` of one sample (``R`` (1, L, 3, 3), ``p`` (1, L, 3), ``task_m`` (1, f))
+    -> (1, m), on Python floats for point closures and position tasks (``frame1 - frame2`` and
+    ``axis . p - x`` row by row, as :func:`residuals` and :func:`.task.task_values`), else by
+    :func:`residuals` itself."""
+    if not _scalar_rows(model):
+        return residuals(model, R, p, task_m)
+    rows, tasks = model.rows, model.tasks
+    placed = p[0].tolist()
+    links = rows.row_links.tolist()
+    out = []
+    for a, b in zip(rows.closure_a.tolist(), rows.closure_b.tolist()):  # point rows, closure by closure
+        (xa, ya, za), (xb, yb, zb) = placed[links[a]], placed[links[b]]
+        out += (xa - xb, ya - yb, za - zb)
+    for link, (u0, u1, u2), target in zip(tasks.links.tolist(), tasks.axes.tolist(), task_m[0].tolist()):
+        x, y, z = placed[link]
+        out.append((x * u0 + y * u1 + z * u2) - target)
+    return np.fromiter(out, float, len(out)).reshape(1, -1)
+
+
+def residual_jacobian_one(model: ScrewModel, R: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """:func:`residual_jacobian` of one sample (``R`` (1, L, 3, 3), ``p`` (1, L, 3)) -> (1, m, n):
+    the (row link, joint) pairs' linear blocks on Python floats (``a x (p - r)`` for a revolute,
+    ``a`` for a prismatic joint, the axis ``a = R_child s``), then the same product with
+    ``rows.linear_rows``; by :func:`residual_jacobian` itself for weld closures or angle tasks."""
+    if not _scalar_rows(model):
+        return residual_jacobian(model, R, p)
+    rows = model.rows
+    rotations = R[0].reshape(-1, 9).tolist()
+    placed = p[0].tolist()
+    children = rows.joint_child.tolist()
+    axes = []
+    for child, (s0, s1, s2) in zip(children, rows.joint_axis.tolist()):
+        r = rotations[child]
+        axes.append((r[0] * s0 + r[1] * s1 + r[2] * s2, r[3] * s0 + r[4] * s1 + r[5] * s2,
+                     r[6] * s0 + r[7] * s1 + r[8] * s2))
+    linear = []
+    for link, joint, prismatic in zip(rows.pair_row_link.tolist(), rows.pair_joint.tolist(),
+                                      rows.pair_prismatic.tolist()):
+        a0, a1, a2 = axes[joint]
+        if prismatic:
+            linear += (a0, a1, a2)
+            continue
+        (x, y, z), (cx, cy, cz) = placed[link], placed[children[joint]]
+        l0, l1, l2 = x - cx, y - cy, z - cz
+        linear += (a1 * l2 - a2 * l1, a2 * l0 - a0 * l2, a0 * l1 - a1 * l0)
+    return (np.fromiter(linear, float, len(linear)).reshape(1, -1) @ rows.linear_rows).reshape(1, rows.count, len(model.joint_names))
 
 
 def residual_rates(model: ScrewModel, R: np.ndarray, p: np.ndarray, qdot: np.ndarray) -> np.ndarray:
@@ -358,13 +457,13 @@ def _newton_one(model: ScrewModel, q: np.ndarray, task_m: np.ndarray, *, placeme
     q = np.array(q, dtype=float)
     last_step, size, converged = np.inf, np.inf, False
     for _ in range(MAX_ITERATIONS + 1):
-        R, p = link_placements(model, q)
-        r = residuals(model, R, p, task_m)
+        R, p = link_placements_one(model, q[0])
+        r = residuals_one(model, R, p, task_m)
         size = float(np.abs(r).max())
         if last_step < STEP_TOL and size < RESIDUAL_TOL:
             converged = True
             break
-        step = -least_squares_one(residual_jacobian(model, R, p)[0], r[0], MAX_STEP)[None, :]
+        step = -least_squares_one(residual_jacobian_one(model, R, p)[0], r[0], MAX_STEP)[None, :]
         largest = float(np.abs(step).max())
         if largest > MAX_STEP:
             step *= MAX_STEP / largest
@@ -421,11 +520,13 @@ def joint_rates_from_task(model: ScrewModel, q: np.ndarray, task_velocity: np.nd
     """Tree joint rates (N, n) [rad/s, m/s] that keep the closures and move the task coordinates
     at ``task_velocity`` (N, f) [m/s, rad/s]: ``d(residual)/dq qdot = (0; xdot)`` (used as
     predictor); ``placements``: ``link_placements(model, q)`` when already known."""
-    R, p = link_placements(model, q) if placements is None else placements
-    J = residual_jacobian(model, R, p)
+    one = np.shape(q)[0] == 1  # the sequential pass: one sample, by the one-sample routes
+    if placements is None:
+        placements = link_placements_one(model, q[0]) if one else link_placements(model, q)
+    J = residual_jacobian_one(model, *placements) if one else residual_jacobian(model, *placements)
     rhs = np.zeros(J.shape[:2])
     rhs[:, J.shape[1] - task_velocity.shape[1]:] = task_velocity
-    return least_squares(J, rhs)
+    return least_squares_one(J[0], rhs[0])[None, :] if one else least_squares(J, rhs)
 
 
 def _hermite(s: float, h: float, x_a: np.ndarray, v_a: np.ndarray, x_b: np.ndarray,
@@ -724,7 +825,8 @@ def position_analysis(model: ScrewModel, samples: TaskSamples,
 
 
 __all__ = [
-    "link_placements", "joint_axes", "cross", "residuals", "residual_jacobian", "residual_rates", "rotation_vectors", "least_squares",
+    "link_placements", "link_placements_one", "joint_axes", "cross", "residuals", "residuals_one", "residual_jacobian",
+    "residual_jacobian_one", "residual_rates", "rotation_vectors", "least_squares",
     "least_squares_one",
     "joint_rates_from_task", "solve_positions", "position_analysis", "PositionSolution", "residual_maxima",
     "position_residuals", "velocity_residuals", "check_residuals", "check_joint_limits",

@@ -34,7 +34,7 @@ import numpy as np
 
 from ..description.reaction_joints import reaction_joints
 from ..joint_reactions import JointReactions
-from .algebra import cross, skew
+from .algebra import cross, rows_times, skew
 from .chains import PLATFORM, Body, ScrewModel
 from .kinematics import Configuration
 
@@ -182,7 +182,7 @@ def joint_reactions(model: ScrewModel, config: Configuration, joint_forces: np.n
     f = wrench_A[..., :3]
     wrench_K = np.concatenate([f, wrench_A[..., 3:] + cross(A[:, None, :] - origin, f)], axis=-1)
     # components in the child frame, R^T (f; m), as rows: (f^T R; m^T R)
-    wrench_child = (wrench_K.reshape(n, -1, 2, 3) @ R_child).reshape(n, -1, 6)
+    wrench_child = rows_times(wrench_K.reshape(n, -1, 2, 3), R_child).reshape(n, -1, 6)
     constraints = ()
     if stress is not None:
         dF = np.abs(stress[1]).max(axis=(0, 1))
