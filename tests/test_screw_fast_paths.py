@@ -286,3 +286,37 @@ def test_blocks_raise_the_error_of_one_block(monkeypatch: pytest.MonkeyPatch) ->
     assert blocked.reactions.indeterminate == whole.reactions.indeterminate
     assert (blocked.indeterminate_constraints, blocked.indeterminacy_note) == (
         whole.indeterminate_constraints, whole.indeterminacy_note)
+
+
+def test_per_body_inertial_wrench_is_the_broadcast_one() -> None:
+    """Eq. (6) for B bodies' inertias (B, 6, 6) against stacked samples (N, B, 6) (one (N, 6) x
+    (6, 6) product per body) equals it body by body through the broadcasting route (one
+    inertia against (N, 6)): the same sums in BLAS's order instead of the loop's, round-off
+    ~1e-16 relative of entries ~1-10 (1e-13 catches a transposed inertia or a swapped body)."""
+    from pkm_dyn.screw.algebra import spatial_inertia
+    from pkm_dyn.screw.dynamics import inertial_wrench
+
+    rng = np.random.default_rng(17)
+    inertias = np.array([spatial_inertia(rng.uniform(0.5, 5.0), rng.uniform(-0.2, 0.2, 3), np.diag(rng.uniform(0.1, 1, 3))
+                                         + 0.01 * rng.standard_normal((3, 3))) for _ in range(4)])
+    twist, accelerator = rng.standard_normal((2, 50, 4, 6))
+    stacked = inertial_wrench(inertias, twist, accelerator)
+    for b in range(4):
+        np.testing.assert_allclose(stacked[:, b], inertial_wrench(inertias[b], twist[:, b], accelerator[:, b]),
+                                   rtol=1e-13, atol=1e-13)
+
+
+@pytest.mark.parametrize("rows", [1, 2])
+def test_rows_times_is_the_matrix_product(rows: int) -> None:
+    """``rows_times`` (component by component) equals ``rows @ matrix`` on stacks of 3x3
+    matrices, the rows' stack broadcast against the matrices' (a single sample's rows against
+    many matrices too): the same three products per entry, round-off ~1e-16 of entries ~1
+    (1e-14 catches a transposed matrix or a swapped component)."""
+    from pkm_dyn.screw.algebra import rows_times
+
+    rng = np.random.default_rng(19)
+    x = rng.standard_normal((7, 5, rows, 3))
+    M = rng.standard_normal((7, 5, 3, 3))
+    np.testing.assert_allclose(rows_times(x, M), x @ M, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(rows_times(x[:1, :1], M), x[:1, :1] @ M, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(rows_times(x, np.swapaxes(M, -1, -2)), x @ np.swapaxes(M, -1, -2), rtol=0, atol=1e-14)

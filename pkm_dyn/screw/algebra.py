@@ -42,13 +42,19 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def rows_times(rows: np.ndarray, matrix: np.ndarray) -> np.ndarray:
     """``x^T M`` of each row ``x`` (..., k, 3) by the 3x3 matrix ``M`` (..., 3, 3) of the same
-    stack (``rows @ matrix``), by components: ``x_0 M[0] + x_1 M[1] + x_2 M[2]``. For stacks
-    of many tiny matrices numpy's ``matmul`` costs several times this."""
+    stack (``rows @ matrix``), component by component: ``x_0 M[0, c] + x_1 M[1, c] + x_2 M[2, c]``
+    for each row and column, each term an array over the whole stack. For stacks of many tiny
+    matrices numpy's ``matmul`` (and broadcasting over the length-3 axes) costs several times this."""
     x = np.asarray(rows, dtype=float)
-    M = np.asarray(matrix, dtype=float)[..., None, :, :]
-    out = x[..., 0, None] * M[..., 0, :]
-    out += x[..., 1, None] * M[..., 1, :]
-    out += x[..., 2, None] * M[..., 2, :]
+    M = np.asarray(matrix, dtype=float)
+    out = np.empty(np.broadcast_shapes(x.shape[:-2], M.shape[:-2]) + x.shape[-2:])
+    for i in range(x.shape[-2]):
+        x0, x1, x2 = x[..., i, 0], x[..., i, 1], x[..., i, 2]
+        for c in range(3):
+            o = out[..., i, c]
+            np.multiply(x0, M[..., 0, c], out=o)
+            o += x1 * M[..., 1, c]
+            o += x2 * M[..., 2, c]
     return out
 
 

@@ -66,9 +66,22 @@ def dynamic_bodies(model: ScrewModel, assumptions: PaperAssumptions) -> tuple[tu
 
 def inertial_wrench(inertia_L: np.ndarray, twist_L: np.ndarray, accelerator_L: np.ndarray) -> np.ndarray:
     """Eq. (6): ``-M^L Acc^L + ad(t^L)^T M^L t^L`` (..., 6) [N, N m] in the body frame, for
-    spatial inertias (..., 6, 6) broadcast against the twists and accelerators (..., 6)."""
-    momentum = (inertia_L @ twist_L[..., None])[..., 0]
-    return -(inertia_L @ accelerator_L[..., None])[..., 0] + ad_transpose_apply(twist_L, momentum)
+    spatial inertias (..., 6, 6) broadcast against the twists and accelerators (..., 6).
+
+    Inertias (B, 6, 6), one per body, against stacked samples (N, B, 6) are applied body by body
+    as one (N, 6) x (6, 6) product each (``_per_body``) instead of N B tiny ones."""
+    if inertia_L.ndim == 3 and twist_L.ndim == 3 and twist_L.shape[1] == inertia_L.shape[0]:
+        momentum, inertial = _per_body(inertia_L, twist_L), _per_body(inertia_L, accelerator_L)
+    else:
+        momentum = (inertia_L @ twist_L[..., None])[..., 0]
+        inertial = (inertia_L @ accelerator_L[..., None])[..., 0]
+    return ad_transpose_apply(twist_L, momentum) - inertial
+
+
+def _per_body(matrices: np.ndarray, vectors: np.ndarray) -> np.ndarray:
+    """``M_b v_nb`` (N, B, 6) for matrices (B, 6, 6) and vectors (N, B, 6): a batch of B
+    products (N, 6) x (6, 6)^T."""
+    return np.swapaxes(np.swapaxes(vectors, 0, 1) @ np.swapaxes(matrices, -1, -2), 0, 1)
 
 
 def gravity_wrench(body: Body, R_K_L: np.ndarray, gravity_K: np.ndarray) -> np.ndarray:

@@ -144,7 +144,9 @@ def joint_reactions(model: ScrewModel, config: Configuration, joint_forces: np.n
         R = np.broadcast_to(limb_w[li][:, None, :], (n, limb.real_count, 6))
         if owned:  # R_k = w_i - sum of the owned bodies' wrenches distal to joint k (j_a > k)
             distal = (np.arange(limb.real_count)[:, None] < np.array([ld.body.joint_count for ld in owned])[None, :])
-            R = R - distal.astype(float) @ np.stack([_to_A(load) for load in owned], axis=1)
+            wrenches = np.stack([_to_A(load) for load in owned])  # (b, N, 6)
+            # sum over the distal bodies as one (real, b) x (b, N 6) product, not N tiny ones
+            R = R - np.swapaxes((distal.astype(float) @ wrenches.reshape(len(owned), -1)).reshape(-1, n, 6), 0, 1)
         stacked.append(R)
     chain_count = sum(part.shape[1] for part in stacked)
     stacked = np.concatenate(stacked + [np.stack(limb_w, axis=1)], axis=1)
