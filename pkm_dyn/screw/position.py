@@ -131,6 +131,19 @@ def link_placements_one(model: ScrewModel, q: np.ndarray) -> tuple[np.ndarray, n
     the same products in the same order on Python floats (``ScrewModel.steps``), link by link,
     for the sequential pass, where the batched version's many small numpy calls cost several
     times the arithmetic."""
+    return _placement_arrays(*_placement_lists(model, q))
+
+
+def _placement_arrays(R: list, p: list) -> tuple[np.ndarray, np.ndarray]:
+    """The arrays (1, L, 3, 3) and (1, L, 3) of :func:`_placement_lists`' rows."""
+    n_links = len(R)
+    return (np.fromiter(chain.from_iterable(R), float, 9 * n_links).reshape(1, n_links, 3, 3),
+            np.fromiter(chain.from_iterable(p), float, 3 * n_links).reshape(1, n_links, 3))
+
+
+def _placement_lists(model: ScrewModel, q: np.ndarray) -> tuple[list, list]:
+    """:func:`link_placements_one` as Python rows: per link its rotation (9 floats, row-major)
+    and origin (3 floats)."""
     angles = np.asarray(q, dtype=float).reshape(-1).tolist()
     n_links = len(model.link_names)
     R: list = [None] * n_links
@@ -163,8 +176,7 @@ def link_placements_one(model: ScrewModel, q: np.ndarray) -> tuple[np.ndarray, n
             y += (Rk[3] * s0 + Rk[4] * s1 + Rk[5] * s2) * d
             z += (Rk[6] * s0 + Rk[7] * s1 + Rk[8] * s2) * d
         R[link], p[link] = Rk, (x, y, z)
-    return (np.fromiter(chain.from_iterable(R), float, 9 * n_links).reshape(1, n_links, 3, 3),
-            np.fromiter(chain.from_iterable(p), float, 3 * n_links).reshape(1, n_links, 3))
+    return R, p
 
 
 def joint_axes(model: ScrewModel, R: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -291,17 +303,23 @@ def residuals_one(model: ScrewModel, R: np.ndarray, p: np.ndarray, task_m: np.nd
     :func:`residuals` itself."""
     if not _scalar_rows(model):
         return residuals(model, R, p, task_m)
+    out = _residual_list(model, p[0].tolist(), task_m[0].tolist())
+    return np.fromiter(out, float, len(out)).reshape(1, -1)
+
+
+def _residual_list(model: ScrewModel, placed: list, target: list) -> list:
+    """:func:`residuals_one` on Python rows: origins ``placed`` (L rows of 3 floats) and the
+    target task coordinates (f floats)."""
     rows, tasks = model.rows, model.tasks
-    placed = p[0].tolist()
     links = rows.row_links.tolist()
     out = []
     for a, b in zip(rows.closure_a.tolist(), rows.closure_b.tolist()):  # point rows, closure by closure
         (xa, ya, za), (xb, yb, zb) = placed[links[a]], placed[links[b]]
         out += (xa - xb, ya - yb, za - zb)
-    for link, (u0, u1, u2), target in zip(tasks.links.tolist(), tasks.axes.tolist(), task_m[0].tolist()):
+    for link, (u0, u1, u2), x_k in zip(tasks.links.tolist(), tasks.axes.tolist(), target):
         x, y, z = placed[link]
-        out.append((x * u0 + y * u1 + z * u2) - target)
-    return np.fromiter(out, float, len(out)).reshape(1, -1)
+        out.append((x * u0 + y * u1 + z * u2) - x_k)
+    return out
 
 
 def residual_jacobian_one(model: ScrewModel, R: np.ndarray, p: np.ndarray) -> np.ndarray:
@@ -311,9 +329,12 @@ def residual_jacobian_one(model: ScrewModel, R: np.ndarray, p: np.ndarray) -> np
     ``rows.linear_rows``; by :func:`residual_jacobian` itself for weld closures or angle tasks."""
     if not _scalar_rows(model):
         return residual_jacobian(model, R, p)
+    return _jacobian_of_lists(model, R[0].reshape(-1, 9).tolist(), p[0].tolist())
+
+
+def _jacobian_of_lists(model: ScrewModel, rotations: list, placed: list) -> np.ndarray:
+    """:func:`residual_jacobian_one` from Python rows (:func:`_placement_lists`)."""
     rows = model.rows
-    rotations = R[0].reshape(-1, 9).tolist()
-    placed = p[0].tolist()
     children = rows.joint_child.tolist()
     axes = []
     for child, (s0, s1, s2) in zip(children, rows.joint_axis.tolist()):
@@ -456,21 +477,31 @@ def _newton_one(model: ScrewModel, q: np.ndarray, task_m: np.ndarray, *, placeme
     the same iteration, step limit and stopping rule."""
     q = np.array(q, dtype=float)
     last_step, size, converged = np.inf, np.inf, False
+    scalar = _scalar_rows(model)  # residuals and Jacobian from the Python rows, no arrays between
+    target = task_m[0].tolist()
     for _ in range(MAX_ITERATIONS + 1):
-        R, p = link_placements_one(model, q[0])
-        r = residuals_one(model, R, p, task_m)
-        size = float(np.abs(r).max())
+        rows_R, rows_p = _placement_lists(model, q[0])
+        if scalar:
+            listed = _residual_list(model, rows_p, target)
+            r = np.fromiter(listed, float, len(listed))
+            # the largest |residual|, NaN if any is NaN (as the array's max)
+            size = math.nan if any(map(math.isnan, listed)) else max(map(abs, listed))
+        else:
+            R, p = _placement_arrays(rows_R, rows_p)
+            r = residuals(model, R, p, task_m)[0]
+            size = float(np.abs(r).max())
         if last_step < STEP_TOL and size < RESIDUAL_TOL:
             converged = True
             break
-        step = -least_squares_one(residual_jacobian_one(model, R, p)[0], r[0], MAX_STEP)[None, :]
+        J = _jacobian_of_lists(model, rows_R, rows_p) if scalar else residual_jacobian(model, R, p)
+        step = -least_squares_one(J[0], r, MAX_STEP)[None, :]
         largest = float(np.abs(step).max())
         if largest > MAX_STEP:
             step *= MAX_STEP / largest
         q += step
         last_step = float(np.abs(step).max())
     out = (q, np.array([converged]), np.array([size]))
-    return out + ((R, p),) if placements else out
+    return out + (_placement_arrays(rows_R, rows_p),) if placements else out
 
 
 def _newton_block(model: ScrewModel, q: np.ndarray, task_m: np.ndarray, *, placements: bool = False,
