@@ -16,8 +16,8 @@ from pkm_dyn.description import load_description
 from pkm_dyn.screw import compile_description, solve
 from pkm_dyn.screw import position
 from pkm_dyn.screw.kinematics import GRAM_CONDITION_LIMIT, condition_numbers
-from pkm_dyn.screw.position import least_squares, least_squares_one, link_placements, residual_jacobian, residual_rates, residuals, \
-    solve_positions
+from pkm_dyn.screw.position import least_squares, least_squares_one, link_placements, link_placements_one, \
+    residual_jacobian, residual_jacobian_one, residual_rates, residuals, residuals_one, solve_positions
 from pkm_dyn.trajectory import description_samples
 
 from .test_screw_position import _check_closed_form
@@ -89,6 +89,49 @@ def test_residual_rates_are_the_jacobian_times_the_rates() -> None:
         kinds |= {"angle task"} if model.rows.angular_tasks else set()
         kinds |= {"prismatic"} if model.rows.any_prismatic else set()
     assert kinds == {"weld", "angle task", "prismatic"}
+
+
+@pytest.mark.parametrize("spec", SPECS, ids=IDS)
+def test_one_sample_routes_are_the_batched_ones(spec: Path) -> None:
+    """The sequential pass's one-sample forward kinematics, residuals and residual Jacobian
+    (Python floats; the batched functions themselves for weld closures and angle tasks) equal
+    the batched functions at seeded random joint positions and targets of every description:
+    the same products in the same order, so equal to round-off of the libm sine and cosine and
+    of a dot product's summation order, ~1e-16 of entries ~1 (1e-14 catches a wrong term, sign,
+    lever or component, which change entries by ~0.01-1)."""
+    description = load_description(spec)
+    model = compile_description(description)
+    rng = np.random.default_rng(13)
+    n = len(model.joint_names)
+    targets = description_samples(description, samples=4).position
+    for k in range(targets.shape[0]):
+        q = description.home_vector() + rng.uniform(-0.3, 0.3, n)
+        R, p = link_placements(model, q[None, :])
+        R_one, p_one = link_placements_one(model, q)
+        assert R_one.shape == R.shape and p_one.shape == p.shape
+        np.testing.assert_allclose(R_one, R, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(p_one, p, rtol=0, atol=1e-14)
+        x = targets[k:k + 1] + rng.uniform(-0.01, 0.01, targets[k:k + 1].shape)
+        np.testing.assert_allclose(residuals_one(model, R, p, x), residuals(model, R, p, x), rtol=0, atol=1e-14)
+        J = residual_jacobian(model, R, p)
+        np.testing.assert_allclose(residual_jacobian_one(model, R, p), J, rtol=0, atol=1e-14 * np.abs(J).max())
+
+
+def test_one_sample_routes_cover_every_kind_of_link_and_row() -> None:
+    """The descriptions above give the one-sample routes revolute, prismatic, fixed and rotated
+    links, and the Python-float residual rows both square and tall (redundant) Jacobians with
+    revolute and prismatic pairs; the weld and angle-task descriptions the batched fallback."""
+    kinds, rows = set(), set()
+    for spec in SPECS:
+        model = compile_description(load_description(spec))
+        kinds |= {step[3] for step in model.steps} | {"prismatic" for step in model.steps if step[8] >= 0}
+        scalar = position._scalar_rows(model)
+        rows |= {("scalar" if scalar else "batched", "tall" if model.rows.count > len(model.joint_names) else "square")}
+        if scalar and model.rows.any_prismatic:
+            rows.add("scalar prismatic")
+    from pkm_dyn.screw.chains import STEP_PLAIN, STEP_REVOLUTE, STEP_ROTATED
+    assert kinds == {STEP_PLAIN, STEP_ROTATED, STEP_REVOLUTE, "prismatic"}
+    assert {("scalar", "square"), ("scalar", "tall"), ("batched", "square"), "scalar prismatic"} <= rows
 
 
 def test_least_squares_step_is_the_pseudo_inverse_solution() -> None:
@@ -243,3 +286,37 @@ def test_blocks_raise_the_error_of_one_block(monkeypatch: pytest.MonkeyPatch) ->
     assert blocked.reactions.indeterminate == whole.reactions.indeterminate
     assert (blocked.indeterminate_constraints, blocked.indeterminacy_note) == (
         whole.indeterminate_constraints, whole.indeterminacy_note)
+
+
+def test_per_body_inertial_wrench_is_the_broadcast_one() -> None:
+    """Eq. (6) for B bodies' inertias (B, 6, 6) against stacked samples (N, B, 6) (one (N, 6) x
+    (6, 6) product per body) equals it body by body through the broadcasting route (one
+    inertia against (N, 6)): the same sums in BLAS's order instead of the loop's, round-off
+    ~1e-16 relative of entries ~1-10 (1e-13 catches a transposed inertia or a swapped body)."""
+    from pkm_dyn.screw.algebra import spatial_inertia
+    from pkm_dyn.screw.dynamics import inertial_wrench
+
+    rng = np.random.default_rng(17)
+    inertias = np.array([spatial_inertia(rng.uniform(0.5, 5.0), rng.uniform(-0.2, 0.2, 3), np.diag(rng.uniform(0.1, 1, 3))
+                                         + 0.01 * rng.standard_normal((3, 3))) for _ in range(4)])
+    twist, accelerator = rng.standard_normal((2, 50, 4, 6))
+    stacked = inertial_wrench(inertias, twist, accelerator)
+    for b in range(4):
+        np.testing.assert_allclose(stacked[:, b], inertial_wrench(inertias[b], twist[:, b], accelerator[:, b]),
+                                   rtol=1e-13, atol=1e-13)
+
+
+@pytest.mark.parametrize("rows", [1, 2])
+def test_rows_times_is_the_matrix_product(rows: int) -> None:
+    """``rows_times`` (component by component) equals ``rows @ matrix`` on stacks of 3x3
+    matrices, the rows' stack broadcast against the matrices' (a single sample's rows against
+    many matrices too): the same three products per entry, round-off ~1e-16 of entries ~1
+    (1e-14 catches a transposed matrix or a swapped component)."""
+    from pkm_dyn.screw.algebra import rows_times
+
+    rng = np.random.default_rng(19)
+    x = rng.standard_normal((7, 5, rows, 3))
+    M = rng.standard_normal((7, 5, 3, 3))
+    np.testing.assert_allclose(rows_times(x, M), x @ M, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(rows_times(x[:1, :1], M), x[:1, :1] @ M, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(rows_times(x, np.swapaxes(M, -1, -2)), x @ np.swapaxes(M, -1, -2), rtol=0, atol=1e-14)

@@ -40,6 +40,24 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
+def rows_times(rows: np.ndarray, matrix: np.ndarray) -> np.ndarray:
+    """``x^T M`` of each row ``x`` (..., k, 3) by the 3x3 matrix ``M`` (..., 3, 3) of the same
+    stack (``rows @ matrix``), component by component: ``x_0 M[0, c] + x_1 M[1, c] + x_2 M[2, c]``
+    for each row and column, each term an array over the whole stack. For stacks of many tiny
+    matrices numpy's ``matmul`` (and broadcasting over the length-3 axes) costs several times this."""
+    x = np.asarray(rows, dtype=float)
+    M = np.asarray(matrix, dtype=float)
+    out = np.empty(np.broadcast_shapes(x.shape[:-2], M.shape[:-2]) + x.shape[-2:])
+    for i in range(x.shape[-2]):
+        x0, x1, x2 = x[..., i, 0], x[..., i, 1], x[..., i, 2]
+        for c in range(3):
+            o = out[..., i, c]
+            np.multiply(x0, M[..., 0, c], out=o)
+            o += x1 * M[..., 1, c]
+            o += x2 * M[..., 2, c]
+    return out
+
+
 def revolute_twist(axis: np.ndarray, point: np.ndarray, reference: np.ndarray) -> np.ndarray:
     """Unit twist of a revolute joint with unit ``axis`` s through ``point`` r, referred to
     ``reference`` A: ``((r - A) x s; s)``. All in the same axes [m]; shapes (..., 3) -> (..., 6)."""
