@@ -211,6 +211,125 @@ def test_condition_numbers_are_the_2_norm_ones(condition: float) -> None:
     assert np.all(condition_numbers(singular) > 1e14)
 
 
+#: Matrices per stack in the tests below: past the few hundred from which a route vectorised
+#: over the stack pays off (the screw solver hands ``condition_numbers`` 2048..4096 at a time),
+#: few enough to keep each test well under a second.
+STACK = 1200
+#: Round-off of a 2-norm condition number through the Gram matrix ``M^T M``: forming it and
+#: its eigenvalues each err by a few eps ||M||^2, so lambda_min by ~10 eps lambda_max and the
+#: condition number (a square root) by ~5 eps cond^2 relative (measured: <= 2 eps cond^2 for the
+#: LAPACK route on 60000 random matrices); 16 leaves a factor 3 and stays orders below the errors
+#: these tests are after (a wrong, swapped or unconverged eigenvalue: off by a gap between
+#: eigenvalues, >= 1e-9 relative in the clustered stack, or by the eigenvalue itself).
+GRAM_ROUND_OFF = 16.0 * np.finfo(float).eps
+#: ... plus the error of ``np.linalg.cond`` itself and of the prescribed spectrum: ~eps cond
+#: relative (the SVD of M), a few eps for cond ~ 1.
+SVD_ROUND_OFF = 8.0 * np.finfo(float).eps
+
+
+def _with_singular_values(rng: np.random.Generator, values: np.ndarray) -> np.ndarray:
+    """Matrices ``U diag(s) V^T`` (N, m, m) with random orthogonal U, V and singular values
+    ``values`` (N, m), in SI-like magnitudes (scaled by up to 1e2 either way)."""
+    n, m = values.shape
+    U, _ = np.linalg.qr(rng.standard_normal((n, m, m)))
+    V, _ = np.linalg.qr(rng.standard_normal((n, m, m)))
+    scale = 10.0 ** rng.uniform(-2.0, 2.0, (n, 1))
+    return U @ ((values * scale)[:, :, None] * np.swapaxes(V, -1, -2))
+
+
+def _assert_gram_accuracy(got: np.ndarray, M: np.ndarray) -> None:
+    """``got`` is ``np.linalg.cond(M)`` to the Gram route's round-off where that is at most
+    GRAM_CONDITION_LIMIT, and exactly it (the singular values themselves) beyond."""
+    expected = np.linalg.cond(M)
+    gram = expected <= 0.5 * GRAM_CONDITION_LIMIT  # far enough from the limit to be on that route
+    tolerance = GRAM_ROUND_OFF * expected[gram] ** 2 + SVD_ROUND_OFF * expected[gram]
+    error = np.abs(got[gram] / expected[gram] - 1.0)
+    assert np.all(error <= tolerance), (error / tolerance).max()
+    beyond = expected >= 2.0 * GRAM_CONDITION_LIMIT
+    np.testing.assert_array_equal(got[beyond], expected[beyond])
+
+
+@pytest.mark.parametrize("kind", ["random", "spread", "repeated", "clustered", "pairs", "ill"])
+def test_condition_numbers_of_long_stacks(kind: str) -> None:
+    """Long stacks against ``np.linalg.cond``: random Gaussian matrices (condition numbers
+    mostly 10..1e3, ~1 % beyond); prescribed spectra spread geometrically
+    over 1..1e3; exactly repeated singular values (a pair and a triple; the TriMule's task
+    matrices have pairs), two clusters of three 1e-9 relative wide; pairs 1e-2 apart (the
+    TriMule's limb Jacobians have such); and 1e2..1e12 (most beyond GRAM_CONDITION_LIMIT, from the
+    singular values)."""
+    rng = np.random.default_rng(["random", "spread", "repeated", "clustered", "pairs", "ill"].index(kind))
+    if kind == "random":
+        M = rng.standard_normal((STACK, 6, 6))
+    else:
+        if kind == "spread":
+            top = 10.0 ** rng.uniform(0.0, 3.0, STACK)
+            values = top[:, None] ** np.linspace(1.0, 0.0, 6)[None]
+        elif kind == "repeated":
+            values = np.repeat(rng.uniform(1.0, 30.0, (STACK, 3)), [2, 1, 3], axis=1)
+        elif kind == "clustered":
+            values = rng.uniform(1.0, 30.0, (STACK, 1)) * (1.0 + 1e-9 * rng.uniform(-1.0, 1.0, (STACK, 6)))
+            values[:, 3:] *= rng.uniform(2.0, 20.0, (STACK, 1))
+        elif kind == "pairs":
+            values = np.repeat(rng.uniform(1.0, 10.0, (STACK, 3)), 2, axis=1)
+            values[:, 1::2] *= 1.0 + rng.uniform(-1e-2, 1e-2, (STACK, 3))
+        else:
+            top = 10.0 ** rng.uniform(2.0, 12.0, STACK)
+            values = top[:, None] ** rng.permutation(np.linspace(1.0, 0.0, 6))[None]
+        M = _with_singular_values(rng, values)
+    _assert_gram_accuracy(condition_numbers(M), M)
+
+
+def test_condition_numbers_of_orthogonal_and_scaled_stacks() -> None:
+    """Orthogonal matrices (all singular values 1, the Gram matrix I to round-off: cond 1 to
+    ~eps, the worst case of a repeated eigenvalue), their multiples, and well-conditioned
+    matrices scaled by 1e100 and 1e-100 (the condition number is scale-free; the Gram matrix's
+    entries stay normal floats)."""
+    rng = np.random.default_rng(11)
+    Q, _ = np.linalg.qr(rng.standard_normal((STACK, 6, 6)))
+    Q *= 10.0 ** rng.uniform(-3.0, 3.0, (STACK, 1, 1))
+    got = condition_numbers(Q)
+    # I + E with |E| ~ a few eps: eigenvalues 1 +- |E|, so cond 1 + O(eps)
+    assert np.all(np.abs(got - 1.0) <= 16.0 * np.finfo(float).eps), np.abs(got - 1.0).max()
+    np.testing.assert_array_equal(condition_numbers(np.broadcast_to(np.eye(6), (STACK, 6, 6))), 1.0)
+    M = rng.standard_normal((STACK, 6, 6))
+    for scale in (1e100, 1e-100):
+        _assert_gram_accuracy(condition_numbers(M * scale), M * scale)
+
+
+def test_condition_numbers_of_singular_and_non_finite_matrices() -> None:
+    """Singular matrices (a repeated column; the zero matrix) give inf or a number past 1e14 as
+    ``np.linalg.cond`` does, matrices with an inf entry inf, a NaN entry the ``LinAlgError`` of
+    ``np.linalg.cond``, mixed into a long stack of regular ones, whose condition numbers do not
+    change; shapes (..., m, m) come back as (...), an empty stack as an empty array, 3x3
+    matrices as well as 6x6."""
+    rng = np.random.default_rng(12)
+    M = rng.standard_normal((STACK, 6, 6))
+    regular = condition_numbers(M)
+    _assert_gram_accuracy(regular, M)
+    mixed = M.copy()
+    mixed[::7, :, 5] = mixed[::7, :, 2]  # exactly singular
+    mixed[3::7] = 0.0
+    mixed[5::7, 1, 4] = np.inf
+    mixed[6::7, 2, 2] = -np.inf
+    got = condition_numbers(mixed.reshape(STACK // 4, 4, 6, 6))
+    assert got.shape == (STACK // 4, 4)
+    got = got.reshape(-1)
+    assert np.all(got[::7] > 1e14) and np.all(got[3::7] == np.inf)
+    assert np.all(got[5::7] == np.inf) and np.all(got[6::7] == np.inf)
+    same = np.ones(STACK, dtype=bool)
+    for start in (0, 3, 5, 6):
+        same[start::7] = False
+    np.testing.assert_array_equal(got[same], regular[same])  # each matrix on its own
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        np.testing.assert_array_equal(got[::7], np.linalg.cond(mixed[::7]))
+    mixed[1, 0, 0] = np.nan
+    with pytest.raises(np.linalg.LinAlgError):
+        condition_numbers(mixed)
+    assert condition_numbers(np.zeros((0, 6, 6))).shape == (0,)
+    small = rng.standard_normal((STACK, 3, 3))
+    _assert_gram_accuracy(condition_numbers(small), small)
+
+
 def test_stage_seconds_are_filled_and_change_nothing() -> None:
     description = load_description(REPO / "urdf" / "trimule" / "trimule.yaml")
     model = compile_description(description)
@@ -320,3 +439,24 @@ def test_rows_times_is_the_matrix_product(rows: int) -> None:
     np.testing.assert_allclose(rows_times(x, M), x @ M, rtol=0, atol=1e-14)
     np.testing.assert_allclose(rows_times(x[:1, :1], M), x[:1, :1] @ M, rtol=0, atol=1e-14)
     np.testing.assert_allclose(rows_times(x, np.swapaxes(M, -1, -2)), x @ np.swapaxes(M, -1, -2), rtol=0, atol=1e-14)
+
+
+def test_condition_numbers_leave_only_the_ill_conditioned_to_the_svd(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The singular values (``np.linalg.cond``, the slow route) are computed for the matrices
+    past GRAM_CONDITION_LIMIT and for no others: a well-conditioned long stack never reaches them,
+    an ill-conditioned matrix in it does."""
+    cond = np.linalg.cond
+    sizes = []
+
+    def counting(matrices: np.ndarray) -> np.ndarray:
+        sizes.append(np.asarray(matrices).reshape(-1, 6, 6).shape[0])
+        return cond(matrices)
+
+    monkeypatch.setattr(np.linalg, "cond", counting)
+    rng = np.random.default_rng(13)
+    M = _with_singular_values(rng, 10.0 ** rng.uniform(0.0, 2.0, (STACK, 6)))  # cond <= 100
+    condition_numbers(M)
+    assert sizes == []
+    M[17] = _with_singular_values(rng, np.geomspace(1e6, 1.0, 6)[None])[0]
+    condition_numbers(M)
+    assert sizes == [1]
