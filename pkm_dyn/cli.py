@@ -151,9 +151,11 @@ def _loads(args: argparse.Namespace) -> int:
 
 
 def _suite(args: argparse.Namespace) -> int:
+    from .harness.figure_workers import FigureWorkers, check_processes
     from .harness.report import ensure_folder
     from .harness.suite import format_suite_table, load_suite, run_suite, shipped_suite
 
+    processes = check_processes(args.jobs)
     path = args.file if args.file is not None else shipped_suite()
     cases = load_suite(path)
     if args.out is not None:
@@ -165,7 +167,11 @@ def _suite(args: argparse.Namespace) -> int:
             print(f"suite: {done}/{len(cases)} {result.case.name}: {'PASS' if result.passed else 'FAIL'}",
                   file=sys.stderr, flush=True)
 
-    results = run_suite(cases, on_case=progress, out_dir=args.out)
+    if args.out is None:  # no report, no figure
+        results = run_suite(cases, on_case=progress)
+    else:
+        with FigureWorkers(processes) as workers:
+            results = run_suite(cases, on_case=progress, out_dir=args.out, workers=workers)
     print(f"suite {path}: {len(cases)} cases")
     print(format_suite_table(results))
     if args.out is not None:
@@ -287,6 +293,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("file", nargs="?", default=None, help="suite YAML (default: the shipped validation/suite.yaml)")
     p.add_argument("--out", default=None, help="also write each case's report into OUT/<case>")
     p.add_argument("--quiet", action="store_true", help="no per-case progress on stderr")
+    p.add_argument("--jobs", type=int, default=None,
+                   help="with --out: processes for the reports' figures, as validate --jobs (default: 2 on a machine "
+                        "with two or more cores, else 1)")
     p.set_defaults(run=_suite)
     p = sub.add_parser("replay", help="integrate the forward dynamics under the computed F_a and report the drift from the plan")
     p.add_argument("spec", help=SPEC_HELP)

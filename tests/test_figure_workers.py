@@ -18,6 +18,7 @@ from pkm_dyn.harness import figure_workers
 from pkm_dyn.harness.figure_workers import FigureJob, FigureWorkers, check_processes, render
 from pkm_dyn.harness.harness import run_validation
 from pkm_dyn.harness.report import figure_jobs, run_record, write_report
+from pkm_dyn.harness.suite import load_suite, run_suite
 
 from .conftest import TRIMULE_SPEC
 
@@ -216,3 +217,32 @@ def test_cli_reports_are_the_same_with_one_or_two_processes(tmp_path: Path, caps
     for name in one:
         if name != "run.json":  # the command line, date and timings differ
             assert one[name] == two[name], name
+
+
+def test_a_suite_shares_its_workers_across_the_cases(tmp_path: Path) -> None:
+    suite = tmp_path / "suite.yaml"
+    suite.write_text("cases:\n"
+                     "  - {description: trimule, level: exact, samples: 9, threshold: 1.0e-8}\n"
+                     "  - {description: three_rps, level: exact, samples: 9, threshold: 1.0e-8}\n")
+    cases = load_suite(suite)
+    run_suite(cases, out_dir=tmp_path / "here")
+    with ready_workers() as workers:
+        run_suite(cases, out_dir=tmp_path / "there", workers=workers)
+        drawn = list(workers.drawn_by_workers)
+    assert len(drawn) >= len(cases), "the worker did not draw a figure of every case"
+    for case in ("trimule", "three_rps"):
+        here, there = _files(tmp_path / "here" / case), _files(tmp_path / "there" / case)
+        assert sorted(here) == sorted(there) and here, case
+        for name in here:
+            if name != "run.json":  # its date and timings differ
+                assert here[name] == there[name], (case, name)
+
+
+@pytest.mark.parametrize("value", ["0", "65"])
+def test_cli_suite_jobs_is_checked_before_solving(value: str, tmp_path: Path,
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "reports"
+    assert main(["suite", "--out", str(out), "--jobs", value, "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--jobs: expects a whole number of processes from 1" in err, err
+    assert not out.exists()

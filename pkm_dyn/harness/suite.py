@@ -19,12 +19,16 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 
 from pkm_dyn.description.safe_yaml import read_yaml
 from pkm_dyn.errors import PkmDynError
 
 from .harness import THRESHOLDS, ValidationRun, run_validation
+
+if TYPE_CHECKING:
+    from .figure_workers import FigureWorkers
 
 PACKAGE = "pkm_dyn.validation_suite"
 CASE_KEYS = {"name", "description", "level", "samples", "threshold", "duration_s", "groups"}
@@ -121,9 +125,11 @@ def load_suite(path: str | Path) -> tuple[SuiteCase, ...]:
 
 def run_suite(cases: tuple[SuiteCase, ...], *, show_progress: bool = False,
               on_case: Callable[[CaseResult], None] | None = None,
-              out_dir: Path | None = None) -> list[CaseResult]:
+              out_dir: Path | None = None, workers: FigureWorkers | None = None) -> list[CaseResult]:
     """Run every case in order; ``on_case`` sees each result as it is done (progress), and with
-    ``out_dir`` each case's report folder is written to ``out_dir / <case name>``."""
+    ``out_dir`` each case's report folder is written to ``out_dir / <case name>``, its costliest
+    figures drawn by ``workers`` where given (:mod:`.figure_workers`; started once, they serve
+    every case)."""
     results = []
     for case in cases:
         run = run_validation(case.description, level=case.level, samples=case.samples, duration_s=case.duration_s,
@@ -132,7 +138,7 @@ def run_suite(cases: tuple[SuiteCase, ...], *, show_progress: bool = False,
         if out_dir is not None:
             from .report import write_report
 
-            write_report(run, Path(out_dir) / _folder_name(case.name))
+            write_report(run, Path(out_dir) / _folder_name(case.name), workers=workers)
         results.append(result)
         if on_case is not None:
             on_case(result)
