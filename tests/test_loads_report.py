@@ -1,14 +1,20 @@
 """``pkm-dyn loads``: its tables against the screw solver's own numbers (the report reads the
-Pinocchio model), URDF limit exceedances with time and value, the exit status."""
+Pinocchio model), URDF limit exceedances with time and value, the exit status; its folder
+published whole as the validation report's (a foreign --out refused before solving, a failed
+run leaving the earlier report as it was, no stale file, no non-finite value)."""
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import numpy as np
+import pytest
 
-from pkm_dyn import screw
+from pkm_dyn import pinocchio_model, screw
 from pkm_dyn.cli import main
+from pkm_dyn.errors import PkmDynError
+from pkm_dyn.harness import loads_report
 from pkm_dyn.description import load_description
 from pkm_dyn.trajectory import description_samples
 
@@ -94,3 +100,55 @@ def test_limit_exceedances_are_reported_with_time_and_value(trimule_copy: Path) 
 def test_loads_on_a_bad_spec_exits_2(tmp_path: Path, capsys) -> None:
     assert main(["loads", str(tmp_path / "missing.yaml"), "--out", str(tmp_path / "out")]) == 2
     assert capsys.readouterr().err.startswith("pkm-dyn: error: ")
+
+
+def test_loads_refuses_a_folder_that_is_not_a_report_before_solving(tmp_path: Path, capsys,
+                                                                    monkeypatch: pytest.MonkeyPatch) -> None:
+    out = tmp_path / "thesis"
+    out.mkdir()
+    (out / "chapter1.tex").write_text("years of work")
+    solved = []
+    monkeypatch.setattr(pinocchio_model, "solve", lambda *a, **k: solved.append(1))
+    assert main(["loads", "trimule_loaded", "--samples", str(SAMPLES), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"--out: {out} holds files that are not a pkm-dyn report" in err, err
+    assert solved == [] and os.listdir(out) == ["chapter1.tex"]
+
+
+def test_a_loads_report_is_published_whole(tmp_path: Path, capsys, monkeypatch: pytest.MonkeyPatch) -> None:
+    out = tmp_path / "loads"
+    assert main(["loads", "trimule_loaded", "--samples", str(SAMPLES), "--format", "png,svg", "--out", str(out),
+                 "--quiet"]) == 0
+    assert {"loads.json", "loads.md", "loads.csv", "run.json", "bearings.png", "bearings.svg"} <= set(os.listdir(out))
+    record = json.loads((out / "run.json").read_text())
+    assert record["tool"] == "pkm-dyn" and record["command"][:2] == ["pkm-dyn", "loads"]
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+
+    # a figure failing on the next run: the earlier report stays whole, no temporary folder is left
+    def broken(report):
+        raise RuntimeError("the bearings figure broke")
+
+    monkeypatch.setattr(loads_report, "plot_bearings", broken)
+    with pytest.raises(RuntimeError, match="bearings figure broke"):
+        main(["loads", "trimule_loaded", "--samples", "31", "--out", str(out), "--quiet"])
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["loads"]
+    monkeypatch.undo()
+
+    # a PNG-only run replaces the folder whole: no SVG of the earlier run survives beside it
+    assert main(["loads", "trimule_loaded", "--samples", "31", "--out", str(out), "--quiet"]) == 0
+    capsys.readouterr()
+    assert not any(name.endswith(".svg") for name in os.listdir(out))
+    assert json.loads((out / "loads.json").read_text())["samples"] == 31
+
+
+def test_a_non_finite_loads_value_writes_nothing(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from pkm_dyn.harness.harness import run_validation
+
+    report = loads_report.compute_loads(run_validation("trimule_loaded", samples=SAMPLES, show_progress=False))
+    as_json = loads_report.LoadsReport.as_json
+    monkeypatch.setattr(loads_report.LoadsReport, "as_json", lambda self: {**as_json(self), "peak": float("nan")})
+    out = tmp_path / "loads"
+    with pytest.raises(PkmDynError, match=r"loads\.json: the report holds a value that is not finite"):
+        loads_report.write_loads_report(report, out)
+    assert list(tmp_path.iterdir()) == []

@@ -292,3 +292,13 @@ def test_screw_side_states_indeterminacy_in_the_report(tmp_path: Path) -> None:
     markdown = (out / "report.md").read_text()
     assert "## Static indeterminacy" in markdown and "the two agree" in markdown
     assert "n/a: F_c1, F_c2 statically indeterminate" in markdown
+
+
+def test_a_folder_without_its_marker_is_never_published(tmp_path: Path) -> None:
+    def unmarked(folder: Path) -> dict[str, Path]:
+        (folder / "loads.json").write_text("{}\n")
+        return {"loads.json": folder / "loads.json"}
+
+    with pytest.raises(PkmDynError, match="left out run.json"):
+        report.publish_report(tmp_path / "out", unmarked)
+    assert list(tmp_path.iterdir()) == []  # a folder without run.json could never be replaced again

@@ -6,7 +6,10 @@ agrees with it to the stated residual). Files: ``loads.json``, ``loads.md``, ``l
 ``actuators.png`` (F_a, speed and power against time), ``force_speed.png`` (each actuator's
 force-speed path over its URDF effort and velocity limits; the motor's torque-speed path beside
 it when the sidecar gives a transmission), ``bearings.png`` (each joint's peak radial and axial
-force and tilting moment).
+force and tilting moment), and ``run.json`` (the tool, its version, the date and the command line:
+what marks the folder as a pkm-dyn report). The folder is published as the validation report is
+(:func:`.report.publish_report`): written whole beside ``--out`` and renamed into place, so it is
+never half-written; ``--out`` is checked before anything is solved.
 
 Definitions (``docs/joint_reactions.md``): per actuator the peak |F_a|, RMS F_a, peak |qdot_a|,
 peak |F_a qdot_a|; with a transmission of ratio r (joint displacement per motor radian:
@@ -21,7 +24,6 @@ limit against the joint's |rate|; each exceedance with its first time, worst tim
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -33,7 +35,7 @@ from .harness import ValidationRun, run_validation
 from pkm_dyn.results import write_csv
 
 from .figures import DEFAULT_DPI, parse_formats, save_figure
-from .report import ensure_folder
+from .report import MARKER, check_out_folder, publish_report, run_record, strict_json
 
 RPM_PER_RAD_S = 60.0 / (2.0 * np.pi)
 
@@ -339,18 +341,33 @@ def plot_bearings(report: LoadsReport) -> Figure:
 
 
 def write_loads_report(report: LoadsReport, out_dir: Path, *, formats: str | tuple[str, ...] = ("png",),
-                       dpi: float = DEFAULT_DPI) -> dict[str, Path]:
-    """Write the loads report into ``out_dir``; the figures as PNG (``loads.md`` shows them) and
-    in any other of ``formats`` (png, svg, pdf) at ``dpi``."""
+                       dpi: float = DEFAULT_DPI, record: dict | None = None) -> dict[str, Path]:
+    """Write the loads report folder ``out_dir`` atomically (module docstring); the figures as
+    PNG (``loads.md`` shows them) and in any other of ``formats`` (png, svg, pdf) at ``dpi``
+    [dots per inch]. ``record``: the ``run.json`` document (default
+    :func:`~.report.run_record` without a command line). Returns the files by name.
+
+    Raises :class:`~pkm_dyn.errors.OptionError` for an ``out_dir`` that is not empty and not a
+    pkm-dyn report, :class:`~pkm_dyn.errors.PkmDynError` naming the path for a value that is not
+    finite or any failure to write."""
     formats = ("png",) + tuple(f for f in parse_formats(formats) if f != "png")
-    out_dir = ensure_folder(out_dir)
-    paths = {"loads.json": out_dir / "loads.json", "loads.md": out_dir / "loads.md"}
-    paths["loads.json"].write_text(json.dumps(report.as_json(), indent=2) + "\n")
-    for stem, plot in (("actuators", plot_actuators), ("force_speed", plot_force_speed), ("bearings", plot_bearings)):
-        paths.update(save_figure(plot(report), out_dir, stem, formats, dpi))
-    paths["loads.csv"] = write_csv(out_dir / "loads.csv", report.series)
-    paths["loads.md"].write_text(loads_markdown(report))
-    return paths
+    out = Path(out_dir)
+    check_out_folder(out)
+    document = strict_json(report.as_json(), out / "loads.json")
+    marker = strict_json(run_record(report.run) if record is None else record, out / MARKER)
+
+    def write(folder: Path) -> dict[str, Path]:
+        paths = {"loads.json": folder / "loads.json", "loads.md": folder / "loads.md"}
+        paths["loads.json"].write_text(document)
+        for stem, plot in (("actuators", plot_actuators), ("force_speed", plot_force_speed), ("bearings", plot_bearings)):
+            paths.update(save_figure(plot(report), folder, stem, formats, dpi))
+        paths["loads.csv"] = write_csv(folder / "loads.csv", report.series)
+        paths["loads.md"].write_text(loads_markdown(report))
+        paths[MARKER] = folder / MARKER
+        paths[MARKER].write_text(marker)
+        return paths
+
+    return publish_report(out, write)
 
 
 def run_cli_loads(args: argparse.Namespace) -> int:
@@ -360,11 +377,12 @@ def run_cli_loads(args: argparse.Namespace) -> int:
 
     formats = parse_formats(getattr(args, "format", "png"))
     dpi = check_dpi(getattr(args, "dpi", None))
-    ensure_folder(Path(args.out))
+    check_out_folder(Path(args.out))  # a bad --out fails before anything is solved, and nothing is created
     run = run_validation(args.spec, level="exact", duration_s=args.duration, samples=args.samples,
                          show_progress=not args.quiet)
     report = compute_loads(run)
-    paths = write_loads_report(report, Path(args.out), formats=formats, dpi=dpi)
+    paths = write_loads_report(report, Path(args.out), formats=formats, dpi=dpi,
+                               record=run_record(run, getattr(args, "argv", None)))
     cc = report.cross_check()
     print(f"{run.description.name}: {run.samples.count} samples over {run.samples.time_s[-1]:.3g} s")
     for a in report.actuators:

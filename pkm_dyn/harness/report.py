@@ -33,6 +33,7 @@ import platform
 import shutil
 import tempfile
 import time
+from collections.abc import Callable
 from importlib import metadata
 from pathlib import Path
 
@@ -166,8 +167,9 @@ def report_markdown(run: ValidationRun) -> str:
 
 
 def ensure_folder(out_dir: Path) -> Path:
-    """Create a folder, or raise a :class:`PkmDynError` naming it (the loads report's writer uses
-    it; the validation report is published atomically by :func:`write_report`)."""
+    """Create a folder, or raise a :class:`PkmDynError` naming it (the folders of ``pkm-dyn
+    suite --out`` and ``pkm-dyn sweep --out``, which hold reports and tables; a report folder
+    itself is published atomically by :func:`publish_report`)."""
     out_dir = Path(out_dir)
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
@@ -465,20 +467,43 @@ def write_report(run: ValidationRun, out_dir: Path, record: dict | None = None, 
     start = time.perf_counter()
     figure_seconds: dict[str, float] = {}
     out = Path(out_dir)
-    target = Path(os.path.abspath(out))  # "." and ".." resolved: renames need a real name
-    check_out_folder(out)
+    check_out_folder(out)  # before the JSON checks: a bad --out is named first
     formats = parse_formats(formats)
     tables = parse_tables(tables)
     record = run_record(run) if record is None else record
     # both JSON documents are checked strict before anything is created
     residuals = strict_json(residuals_json(run), out / "residuals.json")
     marker = strict_json(record, out / MARKER)
+    paths = publish_report(out, lambda folder: _write_files(run, folder, residuals, marker, formats, float(dpi), tables,
+                                                            figure_seconds, workers))
+    if stage_seconds is not None:
+        figures = figure_seconds.get("report_figures", 0.0)
+        stage_seconds["report_figures"] = stage_seconds.get("report_figures", 0.0) + figures
+        stage_seconds["report_files"] = stage_seconds.get("report_files", 0.0) + time.perf_counter() - start - figures
+    return paths
+
+
+def publish_report(out_dir: Path, write: Callable[[Path], dict[str, Path]]) -> dict[str, Path]:
+    """A report folder published atomically (module docstring): ``write(folder)`` writes every
+    file, the marker :data:`MARKER` (:func:`run_record`) among them, into a new temporary folder
+    beside ``out_dir`` and returns them by name; the folder is then renamed to ``out_dir`` (an
+    earlier report there replaced whole). Returns the files by name, under ``out_dir``. On any
+    failure or interrupt the temporary folder is removed and ``out_dir`` is unchanged.
+
+    Raises :class:`~pkm_dyn.errors.OptionError` for an ``out_dir`` that is not empty and not a
+    report (:func:`check_out_folder`), :class:`~pkm_dyn.errors.PkmDynError` naming the path for
+    any other failure to write."""
+    out = Path(out_dir)
+    target = Path(os.path.abspath(out))  # "." and ".." resolved: renames need a real name
+    check_out_folder(out)
     staging: Path | None = None
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
         staging = Path(tempfile.mkdtemp(prefix=f".{target.name}.pkm-dyn-tmp-", dir=target.parent))
         staging.chmod(0o777 & ~_umask())  # mkdtemp's 0700 would hide the published report from others
-        paths = _write_files(run, staging, residuals, marker, formats, float(dpi), tables, figure_seconds, workers)
+        paths = write(staging)
+        if not (staging / MARKER).is_file():  # a writer's bug: without it the folder would not be a report
+            raise PkmDynError(f"{out}: the report's writer left out {MARKER}; {out} is unchanged")
         _publish(staging, target)
         staging = None
     except OSError as err:
@@ -487,8 +512,4 @@ def write_report(run: ValidationRun, out_dir: Path, record: dict | None = None, 
     finally:
         if staging is not None:
             shutil.rmtree(staging, ignore_errors=True)
-    if stage_seconds is not None:
-        figures = figure_seconds.get("report_figures", 0.0)
-        stage_seconds["report_figures"] = stage_seconds.get("report_figures", 0.0) + figures
-        stage_seconds["report_files"] = stage_seconds.get("report_files", 0.0) + time.perf_counter() - start - figures
     return {name: out / path.name for name, path in paths.items()}
