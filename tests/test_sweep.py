@@ -2,6 +2,7 @@
 and a small study on a local Dask cluster whose table equals direct runs of the same cases."""
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -246,6 +247,10 @@ def test_sweep_on_an_existing_cluster(tmp_path, capsys):
     scale: [1.0, 1.3]
 """, "").replace("{start: -0.3, stop: 0.0, count: 2}", "{start: 0.0, stop: 0.0, count: 1}")
     path = _write(tmp_path, text)
+    # an earlier sweep's folder at --out, with a sensitivity figure this study will not draw
+    (tmp_path / "out").mkdir()
+    (tmp_path / "out" / "run.json").write_text('{"tool": "pkm-dyn", "kind": "sweep"}\n')
+    (tmp_path / "out" / "sensitivity.png").write_bytes(b"an earlier study's")
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
         assert main(["sweep", str(path), "--out", str(tmp_path / "out"), "--scheduler", cluster.scheduler_address,
                      "--quiet"]) == 0
@@ -254,7 +259,25 @@ def test_sweep_on_an_existing_cluster(tmp_path, capsys):
     assert "small: 2 cases on 1 Dask worker(s)" in out.out and "sweep:" not in out.err  # --quiet: no progress
     rows = read_table(tmp_path / "out" / "sweep.csv")
     assert [r["status"] for r in rows] == ["ok", "failed"]
-    assert not (tmp_path / "out" / "sensitivity.png").exists()  # no parameter varied: no sensitivity plot
+    # no parameter varied: no sensitivity plot, and the earlier one went with its folder
+    assert not (tmp_path / "out" / "sensitivity.png").exists()
+    record = json.loads((tmp_path / "out" / "run.json").read_text())
+    assert record["kind"] == "sweep" and record["cases"] == 2 and record["study"] == "small"
+    assert sorted(p.name for p in tmp_path.iterdir() if ".pkm-dyn-" in p.name) == []  # no temporary folder left
+
+
+def test_sweep_refuses_a_folder_that_is_not_a_report_before_any_case(tmp_path, capsys, monkeypatch):
+    from pkm_dyn.sweep import driver
+
+    out = tmp_path / "results"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    ran = []
+    monkeypatch.setattr(driver, "run_local", lambda *a, **k: ran.append(1))
+    assert main(["sweep", str(_write(tmp_path, SMALL_STUDY)), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"--out: {out} holds files that are not a pkm-dyn report" in err, err
+    assert ran == [] and [p.name for p in out.iterdir()] == ["notes.txt"]
 
 
 def test_shipped_studies_load_by_name():

@@ -34,10 +34,7 @@ with its observed order, and its flag is expected); the exit status follows the 
 from __future__ import annotations
 
 import argparse
-import os
-import shutil
 import sys
-import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -268,36 +265,25 @@ def write_replay_report(run: ReplayRun, out_dir: Path, argv: list[str] | None = 
     from . import report
 
     out = Path(out_dir)
-    target = Path(os.path.abspath(out))
     report.check_out_folder(out)
     document = report.strict_json(replay_json(run), out / "replay.json")
     marker = report.strict_json({"tool": "pkm-dyn", "report_format": 1, "kind": "replay", "version": __version__,
                                  "command": ["pkm-dyn", *argv] if argv is not None else None,
                                  "timings_s": {k: float(v) for k, v in run.timings_s.items()}}, out / report.MARKER)
-    staging: Path | None = None
-    names = ("replay.json", "replay.png", "replay.csv", report.MARKER)
-    try:
-        target.parent.mkdir(parents=True, exist_ok=True)
-        staging = Path(tempfile.mkdtemp(prefix=f".{target.name}.pkm-dyn-tmp-", dir=target.parent))
-        staging.chmod(0o777 & ~report._umask())  # mkdtemp's 0700 would hide the report from others
-        (staging / "replay.json").write_text(document)
-        plot_replay(run).savefig(staging / "replay.png", dpi=110)
+
+    def write(folder: Path) -> dict[str, Path]:
+        (folder / "replay.json").write_text(document)
+        plot_replay(run).savefig(folder / "replay.png", dpi=110)
         columns = {"time [s]": run.reference.time_s}
         for r in run.replays:
             if r.time_s.shape == run.reference.time_s.shape:
                 columns[f"{r.engine} task drift [m]"] = r.task_drift_m
                 columns[f"{r.engine} closure drift [m or rad]"] = r.closure_drift
-        write_csv(staging / "replay.csv", columns)
-        (staging / report.MARKER).write_text(marker)
-        report._publish(staging, target)
-        staging = None
-    except OSError as err:
-        raise PkmDynError(f"{err.filename or out}: cannot write the replay report ({err.strerror or err}); "
-                          f"{out} is unchanged") from None
-    finally:
-        if staging is not None:
-            shutil.rmtree(staging, ignore_errors=True)
-    return {name: out / name for name in names}
+        write_csv(folder / "replay.csv", columns)
+        (folder / report.MARKER).write_text(marker)
+        return {name: folder / name for name in ("replay.json", "replay.png", "replay.csv", report.MARKER)}
+
+    return report.publish_report(out, write)
 
 
 def run_cli_replay(args: argparse.Namespace) -> int:

@@ -3,7 +3,11 @@
 :func:`run_study` reads and checks the study (:mod:`.study`), expands its cases, runs them on
 Dask (:mod:`.runner`), adds each case's parameter values and start point to its row, and writes
 ``sweep.csv`` (``sweep.parquet`` with pyarrow), ``workspace_map.png`` and, when parameters vary,
-``sensitivity.png`` into the output folder.
+``sensitivity.png`` into the output folder, with ``run.json`` (the tool, its version, the date,
+the study, the wall time). The folder is published as a validation report is
+(:func:`pkm_dyn.harness.report.publish_report`): written whole beside ``--out`` and renamed into
+place, an earlier sweep's folder replaced whole (no stale ``sensitivity.png``), a folder of other
+files refused before any case runs.
 """
 from __future__ import annotations
 
@@ -92,9 +96,10 @@ def case_identity(study: Study, case: Case, description: Any, own_values: dict[s
 
 def run_study(spec: str | Path, out: str | Path, *, workers: int = 2, scheduler: str | None = None,
               show_progress: bool = True) -> SweepResult:
-    """Run the study ``spec`` (a path or a shipped study's name) and write its table and figures into ``out``."""
+    """Run the study ``spec`` (a path or a shipped study's name) and publish its table and
+    figures as the folder ``out`` (module docstring)."""
     from pkm_dyn.description import load_description
-    from pkm_dyn.harness.report import ensure_folder
+    from pkm_dyn.harness.report import MARKER, check_out_folder, publish_report, strict_json
 
     from .plots import plot_sensitivity, plot_workspace_map
     from .table import write_table
@@ -102,16 +107,36 @@ def run_study(spec: str | Path, out: str | Path, *, workers: int = 2, scheduler:
     study = load_study(find_study(spec))
     cases = study_cases(study)
     folder = Path(out)
-    ensure_folder(folder)  # fail on a bad --out before the cases run
+    check_out_folder(folder)  # a bad --out fails before the cases run, and nothing is created
     description = load_description(cases[0].description)
     own = {p.name: read_value(cases[0].description, p.kind, p.path) for p in study.parameters}
     run = run_local(cases, workers=workers, scheduler=scheduler, show_progress=show_progress)
     rows = tuple({**case_identity(study, case, description, own), **row} for case, row in zip(cases, run.rows))
     columns = table_columns(study, description)
-    files = write_table(rows, columns, folder)
     names = [t.name for t in description.task_coordinates]
-    files.append(plot_workspace_map(study, rows, columns, names, folder / "workspace_map.png"))
-    sensitivity = plot_sensitivity(study, rows, columns, folder / "sensitivity.png")
-    if sensitivity is not None:
-        files.append(sensitivity)
-    return SweepResult(study=study, cases=tuple(cases), rows=rows, columns=columns, files=tuple(files), run=run)
+    marker = strict_json(_sweep_record(study, spec, run), folder / MARKER)
+
+    def write(staging: Path) -> dict[str, Path]:
+        written = write_table(rows, columns, staging)
+        written.append(plot_workspace_map(study, rows, columns, names, staging / "workspace_map.png"))
+        sensitivity = plot_sensitivity(study, rows, columns, staging / "sensitivity.png")
+        if sensitivity is not None:
+            written.append(sensitivity)
+        (staging / MARKER).write_text(marker)
+        return {path.name: path for path in written}
+
+    files = tuple(publish_report(folder, write).values())  # the table and the figures (run.json is their marker)
+    return SweepResult(study=study, cases=tuple(cases), rows=rows, columns=columns, files=files, run=run)
+
+
+def _sweep_record(study: Study, spec: str | Path, run: SweepRun) -> dict[str, Any]:
+    """The sweep folder's ``run.json``: what marks it as a pkm-dyn report, and what varies from
+    run to run (the date, the wall time [s], the workers)."""
+    import datetime
+
+    from pkm_dyn import __version__
+
+    return {"tool": "pkm-dyn", "report_format": 1, "kind": "sweep", "version": __version__,
+            "date_utc": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+            "study": study.name, "study_file": str(spec), "cases": len(run.rows), "workers": run.workers,
+            "wall_s": float(run.wall_s)}
