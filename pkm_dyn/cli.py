@@ -152,14 +152,16 @@ def _loads(args: argparse.Namespace) -> int:
 
 def _suite(args: argparse.Namespace) -> int:
     from .harness.figure_workers import FigureWorkers, check_processes
-    from .harness.report import ensure_folder
-    from .harness.suite import format_suite_table, load_suite, run_suite, shipped_suite
+    from .harness.report import check_out_folder, ensure_folder
+    from .harness.suite import case_folder, format_suite_table, load_suite, run_suite, shipped_suite
 
     processes = check_processes(args.jobs)
     path = args.file if args.file is not None else shipped_suite()
     cases = load_suite(path)
     if args.out is not None:
-        ensure_folder(args.out)  # fail on a bad --out before the solvers run
+        for case in cases:  # every case's report folder can be published: checked before any case runs
+            check_out_folder(case_folder(args.out, case))
+        ensure_folder(args.out)
 
     def progress(result) -> None:
         if not args.quiet:

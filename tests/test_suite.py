@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from pkm_dyn.cli import main
+from pkm_dyn.harness import suite as suite_module
 from pkm_dyn.description.catalog import shipped_descriptions
 from pkm_dyn.harness.suite import load_suite, shipped_suite
 
@@ -62,6 +63,13 @@ def test_a_failing_case_fails_the_suite(tmp_path: Path, capsys: pytest.CaptureFi
     ("cases:\n  - {description: trimule, level: exact, samples: 11.5, threshold: 1.0e-8}\n", "cases[0].samples: 11.5 is not an integer"),
     ("cases:\n  - {description: trimule, level: exact, samples: 11, threshold: 1.0e-8}\n"
      "  - {description: trimule, level: exact, samples: 21, threshold: 1.0e-8}\n", "cases[1]: case name 'trimule' is used twice"),
+    ("cases:\n  - {name: a b, description: trimule, level: exact, samples: 11, threshold: 1.0e-8}\n"
+     "  - {name: a/b, description: trimule, level: exact, samples: 21, threshold: 1.0e-8}\n",
+     "cases[1]: case name 'a/b' gives the report folder 'a_b' of case 'a b'"),
+    ("cases:\n  - {name: '..', description: trimule, level: exact, samples: 11, threshold: 1.0e-8}\n",
+     "cases[0]: case name '..' leaves no report folder name"),
+    ("cases:\n  - {name: '/', description: trimule, level: exact, samples: 11, threshold: 1.0e-8}\n",
+     "cases[0]: case name '/' leaves no report folder name"),
     ("cases:\n  - {description: trimule, level: exact, samples: 11, threshold: 1.0e-8, groups: [torques]}\n",
      "cases[0].groups: ['torques'] is not a non-empty list of ['forces', 'reactions']"),
     ("cases:\n  - {description: trimul, level: exact, samples: 11, threshold: 1.0e-8}\n", "trimul: no such file, and not a shipped"),
@@ -77,3 +85,20 @@ def test_a_bad_suite_file_gets_one_line(text: str, fragment: str, tmp_path: Path
     assert err.count("\n") == 1 and fragment in err, err
     if "trimul:" not in fragment:
         assert str(suite) in err
+
+
+def test_every_case_folder_is_checked_before_any_case_runs(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                                           monkeypatch: pytest.MonkeyPatch) -> None:
+    suite = tmp_path / "suite.yaml"
+    suite.write_text("cases:\n"
+                     "  - {description: three_rps, level: exact, samples: 11, threshold: 1.0e-8}\n"
+                     "  - {description: trimule, level: exact, samples: 11, threshold: 1.0e-8}\n")
+    mine = tmp_path / "reports" / "trimule"  # the second case's folder holds someone's own files
+    mine.mkdir(parents=True)
+    (mine / "notes.txt").write_text("mine")
+    ran = []
+    monkeypatch.setattr(suite_module, "run_validation", lambda *a, **k: ran.append(a))
+    assert main(["suite", str(suite), "--quiet", "--out", str(tmp_path / "reports")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"--out: {mine} holds files that are not a pkm-dyn report" in err, err
+    assert ran == [] and sorted(p.name for p in (tmp_path / "reports").iterdir()) == ["trimule"]

@@ -117,6 +117,14 @@ def load_suite(path: str | Path) -> tuple[SuiteCase, ...]:
         name = str(item.get("name", item["description"] if level == "exact" else f"{item['description']} ({level})"))
         if name in {c.name for c in cases}:
             raise PkmDynError(f"{source}: {where}: case name {name!r} is used twice (give one a 'name')")
+        folder = _folder_name(name)
+        if not folder:
+            raise PkmDynError(f"{source}: {where}: case name {name!r} leaves no report folder name (--out OUT/<name>: "
+                              "use letters or digits)")
+        clash = next((c.name for c in cases if _folder_name(c.name) == folder), None)
+        if clash is not None:
+            raise PkmDynError(f"{source}: {where}: case name {name!r} gives the report folder {folder!r} of case "
+                              f"{clash!r} (give one another 'name')")
         cases.append(SuiteCase(name=name, description=spec, level=str(level), samples=int(samples),
                                threshold=threshold, duration_s=duration,
                                groups=tuple(g for g in GROUPS if g in groups)))
@@ -138,15 +146,24 @@ def run_suite(cases: tuple[SuiteCase, ...], *, show_progress: bool = False,
         if out_dir is not None:
             from .report import write_report
 
-            write_report(run, Path(out_dir) / _folder_name(case.name), workers=workers)
+            write_report(run, case_folder(out_dir, case), workers=workers)
         results.append(result)
         if on_case is not None:
             on_case(result)
     return results
 
 
+def case_folder(out_dir: Path, case: SuiteCase) -> Path:
+    """Where ``pkm-dyn suite --out OUT`` publishes ``case``'s report: ``OUT/<case name>``, the
+    name reduced to letters, digits and ``-_.``."""
+    return Path(out_dir) / _folder_name(case.name)
+
+
 def _folder_name(case_name: str) -> str:
-    return "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in case_name).strip("_")
+    """The case name as one folder name: letters, digits and ``-_.`` kept, anything else ``_``;
+    no leading dot (never ``.`` or ``..``, no hidden folder); may be empty (refused by
+    :func:`load_suite`)."""
+    return "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in case_name).lstrip("._").rstrip("_")
 
 
 def _worst(run: ValidationRun, groups: tuple[str, ...]) -> tuple[str, str]:
