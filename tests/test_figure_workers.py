@@ -246,3 +246,21 @@ def test_cli_suite_jobs_is_checked_before_solving(value: str, tmp_path: Path,
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--jobs: expects a whole number of processes from 1" in err, err
     assert not out.exists()
+
+
+def test_a_platform_without_worker_processes_draws_here(small_run, tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                        capsys: pytest.CaptureFixture[str]) -> None:
+    def no_semaphores(*args, **kwargs):
+        raise ImportError("This platform lacks a functioning sem_open implementation")
+
+    monkeypatch.setattr(figure_workers, "ProcessPoolExecutor", no_semaphores)
+    with FigureWorkers(2) as workers:
+        assert workers._pool is None and "sem_open" in workers.start_error
+        paths = workers.render_all(figure_jobs(small_run, ("png",)), small_run, tmp_path, ("png",), 40.0)
+        assert workers.drawn_by_workers == [] and len(paths) == 3
+    # the command line says so in one warning line, and the report is written all the same
+    out = tmp_path / "report"
+    assert main(["validate", str(TRIMULE_SPEC), "--samples", "9", "--out", str(out), "--jobs", "2", "--quiet"]) == 0
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("pkm-dyn: warning: --jobs 2: no worker process could be started")
+    assert (out / "forces.png").is_file() and (out / "residuals.png").is_file()

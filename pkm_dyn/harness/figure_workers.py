@@ -15,7 +15,9 @@ The contract, tested in tests/test_figure_workers.py:
   ``matplotlib.figure.Figure``, never through pyplot).
 - Workers only ever save time. A worker that is not ready when the figures start (still
   importing), is gone, or fails a figure leaves that figure to this process, which renders it
-  itself: a failure raises here, with its own traceback, exactly as without workers.
+  itself: a failure raises here, with its own traceback, exactly as without workers. Where no
+  worker can be started at all (a sandbox without processes or semaphores),
+  :attr:`FigureWorkers.start_error` says why and everything is drawn here.
 - Workers are stopped on :meth:`FigureWorkers.close` (a ``with`` block) and never outlive this
   process.
 
@@ -128,11 +130,19 @@ class FigureWorkers:
         self._warm: list[Future] = []
         #: the stems of the figures the workers drew (the rest were drawn here)
         self.drawn_by_workers: list[str] = []
+        #: why no worker could be started (this platform or sandbox allows no process or
+        #: semaphore), or None; everything is then drawn here
+        self.start_error: str | None = None
         if self.processes > 1:
             context = multiprocessing.get_context("spawn")  # no fork: safe beside threads, on every OS
-            self._pool = ProcessPoolExecutor(max_workers=self.processes - 1, mp_context=context,
-                                             initializer=_quiet_interrupts)
-            self._warm = [self._pool.submit(_warm_up) for _ in range(self.processes - 1)]
+            try:
+                self._pool = ProcessPoolExecutor(max_workers=self.processes - 1, mp_context=context,
+                                                 initializer=_quiet_interrupts)
+                self._warm = [self._pool.submit(_warm_up) for _ in range(self.processes - 1)]
+            except (OSError, ImportError, NotImplementedError, RuntimeError) as err:  # e.g. no sem_open
+                self.close()
+                self._warm = []
+                self.start_error = f"{type(err).__name__}: {err}"
 
     def __enter__(self) -> "FigureWorkers":
         return self
