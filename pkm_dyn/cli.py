@@ -265,7 +265,8 @@ def build_parser() -> argparse.ArgumentParser:
                                                    "reactions), comma-separated: npz (always), csv (default: npz)")
     p.add_argument("--jobs", type=int, default=None,
                    help="processes for the report's figures, 1 (none besides this one) to 64 (default: 2 on a "
-                        "machine with two or more cores, else 1); the figures are the same files either way")
+                        "machine with two or more cores, else 1; no more workers start than the machine has other "
+                        "cores, or than 6); the figures are the same files either way")
     study = p.add_argument_group("paper-level sensitivity study (--level paper, default trimule_full only)")
     study.add_argument("--study", action="store_true",
                        help="also sweep the duration and the S-joint mass ratio; the report adds the share curves")

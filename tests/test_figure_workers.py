@@ -264,3 +264,24 @@ def test_a_platform_without_worker_processes_draws_here(small_run, tmp_path: Pat
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("pkm-dyn: warning: --jobs 2: no worker process could be started")
     assert (out / "forces.png").is_file() and (out / "residuals.png").is_file()
+
+
+def test_no_more_workers_than_cores_or_figures(monkeypatch: pytest.MonkeyPatch) -> None:
+    started = []
+
+    class Recorder:  # stands in for the process pool: records how many workers it was asked for
+        def __init__(self, max_workers, **kwargs):
+            started.append(max_workers)
+
+        def submit(self, function, *args):
+            return None
+
+        def shutdown(self, **kwargs):
+            pass
+
+    monkeypatch.setattr(figure_workers, "ProcessPoolExecutor", Recorder)
+    for cores, processes, expected in [(2, 8, 1), (1, 2, 1), (4, 3, 2), (64, 64, figure_workers.MAX_WORKERS)]:
+        monkeypatch.setattr(figure_workers.os, "cpu_count", lambda: cores)
+        workers = FigureWorkers(processes)
+        assert workers.workers == expected == started[-1] == len(workers._warm), (cores, processes)
+        workers.close()

@@ -34,6 +34,10 @@ from pathlib import Path
 
 from pkm_dyn.errors import OptionError
 
+#: Workers a report can keep busy: its figures (at most seven: forces, residuals, reactions,
+#: ablation, MuJoCo, two study curves) less the one this process draws meanwhile.
+MAX_WORKERS = 6
+
 #: rcParams a worker keeps its own of: the backend (figures never go through pyplot).
 _LOCAL_RC = ("backend", "backend_fallback")
 
@@ -121,8 +125,10 @@ def render(job: FigureJob, run, folder: Path, formats: tuple[str, ...], dpi: flo
 
 
 class FigureWorkers:
-    """``processes - 1`` worker processes for report figures (module docstring); use as a
-    ``with`` block, started as early as possible (their start-up overlaps the solvers)."""
+    """``processes - 1`` worker processes for report figures (module docstring), but no more
+    than the machine has cores besides this process's (at least one) or :data:`MAX_WORKERS`:
+    more would only compete for the cores. Use as a ``with`` block, started as early as possible
+    (their start-up overlaps the solvers)."""
 
     def __init__(self, processes: int | None = None) -> None:
         self.processes = check_processes(processes, "processes")
@@ -133,15 +139,18 @@ class FigureWorkers:
         #: why no worker could be started (this platform or sandbox allows no process or
         #: semaphore), or None; everything is then drawn here
         self.start_error: str | None = None
+        #: the worker processes started
+        self.workers = 0
         if self.processes > 1:
+            self.workers = min(self.processes - 1, max(1, (os.cpu_count() or 1) - 1), MAX_WORKERS)
             context = multiprocessing.get_context("spawn")  # no fork: safe beside threads, on every OS
             try:
-                self._pool = ProcessPoolExecutor(max_workers=self.processes - 1, mp_context=context,
+                self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=context,
                                                  initializer=_quiet_interrupts)
-                self._warm = [self._pool.submit(_warm_up) for _ in range(self.processes - 1)]
+                self._warm = [self._pool.submit(_warm_up) for _ in range(self.workers)]
             except (OSError, ImportError, NotImplementedError, RuntimeError) as err:  # e.g. no sem_open
                 self.close()
-                self._warm = []
+                self._warm, self.workers = [], 0
                 self.start_error = f"{type(err).__name__}: {err}"
 
     def __enter__(self) -> "FigureWorkers":
