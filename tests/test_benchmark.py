@@ -35,3 +35,16 @@ def test_benchmark_prints_every_part(capsys: pytest.CaptureFixture[str]) -> None
         row = next(line for line in lines if line.split()[:1] == [name])
         screw_us, pin_us, rnea_us = (float(v) for v in row.split()[2:5])
         assert screw_us > 0.0 and pin_us > rnea_us > 0.0, name
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["--samples", "1"], "--samples: expects sample counts of at least 2, got 1"),
+    (["--repeat", "0"], "--repeat: expects a whole number of runs from 1"),
+    (["--each-samples", "1"], "--each-samples: expects 0 (skip part 3) or at least 2"),
+    (["--jobs", "0"], "--jobs: expects a whole number of processes from 1"),
+    (["nosuch", "--samples", "10"], "nosuch: no such file"),
+])
+def test_bad_benchmark_options_get_one_line(argv: list[str], fragment: str, capsys: pytest.CaptureFixture[str]) -> None:
+    assert benchmark.main([*argv, "--sweep", "no"]) == 2  # each fails before anything is timed
+    err = capsys.readouterr().err
+    assert err.startswith("benchmark: error: ") and err.count("\n") == 1 and fragment in err, err

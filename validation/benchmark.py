@@ -22,19 +22,19 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import sys
 import tempfile
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
 if __package__ in (None, ""):  # run as a script: make the repository importable
-    import sys
-
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from pkm_dyn import pinocchio_model, screw  # noqa: E402
 from pkm_dyn.description import load_description  # noqa: E402
 from pkm_dyn.description.catalog import shipped_descriptions  # noqa: E402
+from pkm_dyn.errors import OptionError, PkmDynError  # noqa: E402
 from pkm_dyn.harness.figure_workers import FigureWorkers, check_processes  # noqa: E402
 from pkm_dyn.harness.harness import default_spec, prepare_validation, solve_validation  # noqa: E402
 from pkm_dyn.harness.report import write_report  # noqa: E402
@@ -189,18 +189,30 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--sweep", choices=("yes", "no", "only"), default="yes",
                         help="also time the sweep on 1 and 2 Dask workers (needs the sweep extra); 'only': just that")
     args = parser.parse_args(None if argv is None else list(argv))
-    if args.sweep == "only":
-        _sweep_benchmark()
-        return 0
-    processes = check_processes(args.jobs)
-    print(f"machine: {_cpu_name()}, {os.cpu_count()} cores; Python {platform.python_version()}")
-    spec = args.spec or default_spec("exact")
-    stages = _trimule_table(spec, args.samples, args.repeat, processes)
-    _stage_table(stages, args.samples[-1])
-    if args.each_samples > 0:
-        _each_description(args.each_samples, args.repeat)
-    if args.sweep == "yes":
-        _sweep_benchmark()
+    try:
+        # the figures' inputs checked before anything is timed: one line for a bad one
+        if args.repeat < 1:
+            raise OptionError("--repeat", f"expects a whole number of runs from 1, got {args.repeat}")
+        if args.each_samples < 0 or args.each_samples == 1:
+            raise OptionError("--each-samples", f"expects 0 (skip part 3) or at least 2 samples, got {args.each_samples}")
+        bad = [n for n in args.samples if n < 2]
+        if bad:
+            raise OptionError("--samples", f"expects sample counts of at least 2, got {bad[0]}")
+        if args.sweep == "only":
+            _sweep_benchmark()
+            return 0
+        processes = check_processes(args.jobs)
+        print(f"machine: {_cpu_name()}, {os.cpu_count()} cores; Python {platform.python_version()}")
+        spec = args.spec or default_spec("exact")
+        stages = _trimule_table(spec, args.samples, args.repeat, processes)
+        _stage_table(stages, args.samples[-1])
+        if args.each_samples > 0:
+            _each_description(args.each_samples, args.repeat)
+        if args.sweep == "yes":
+            _sweep_benchmark()
+    except PkmDynError as err:
+        print(f"benchmark: error: {err}", file=sys.stderr)
+        return 2
     return 0
 
 
