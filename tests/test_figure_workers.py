@@ -285,3 +285,28 @@ def test_no_more_workers_than_cores_or_figures(monkeypatch: pytest.MonkeyPatch) 
         workers = FigureWorkers(processes)
         assert workers.workers == expected == started[-1] == len(workers._warm), (cores, processes)
         workers.close()
+
+
+def _slow_outside(run, parent_pid: int):
+    """A figure that never finishes in a worker (a stuck one), at once here."""
+    if os.getpid() != parent_pid:
+        time.sleep(600.0)
+    from pkm_dyn.harness.plots import plot_reaction_residuals
+
+    return plot_reaction_residuals(run)
+
+
+def test_a_stuck_worker_is_stopped_and_its_figure_drawn_here(small_run, tmp_path: Path,
+                                                             monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(figure_workers, "REMOTE_TIMEOUT_S", 2.0)
+    jobs = [FigureJob("light", _fails_outside, {"parent_pid": os.getpid()}, 0.5),
+            FigureJob("heavy", _slow_outside, {"parent_pid": os.getpid()}, 9.0)]
+    workers = ready_workers()
+    processes = list(workers._pool._processes.values())
+    start = time.monotonic()
+    paths = workers.render_all(jobs, small_run, tmp_path, ("png",), 40.0)
+    # 60 s: the 2 s wait, stopping the worker and two small figures; waiting for it would take 600 s
+    assert time.monotonic() - start < 60.0
+    assert workers.drawn_by_workers == [] and workers._pool is None  # stopped: it cannot write here later
+    assert not any(p.is_alive() for p in processes)
+    assert set(paths) == {"light.png", "heavy.png"} and (tmp_path / "heavy.png").stat().st_size > 0

@@ -28,8 +28,10 @@ from __future__ import annotations
 import dataclasses
 import multiprocessing
 import os
+import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures import TimeoutError as FutureTimeoutError
 from pathlib import Path
 
 from pkm_dyn.errors import OptionError
@@ -37,6 +39,11 @@ from pkm_dyn.errors import OptionError
 #: Workers a report can keep busy: its figures (at most seven: forces, residuals, reactions,
 #: ablation, MuJoCo, two study curves) less the one this process draws meanwhile.
 MAX_WORKERS = 6
+
+#: How long [s] this process waits for the workers' figures once its own share is drawn: a
+#: figure takes 0.1-2 s, so a worker still busy after this is stuck; it is stopped and its
+#: figure drawn here.
+REMOTE_TIMEOUT_S = 120.0
 
 #: rcParams a worker keeps its own of: the backend (figures never go through pyplot).
 _LOCAL_RC = ("backend", "backend_fallback")
@@ -192,10 +199,14 @@ class FigureWorkers:
         done: dict[int, dict[str, Path]] = {}
         try:
             self._share_out(jobs, run, folder, formats, dpi, left, remote, done, pending_first)
+            deadline = time.monotonic() + REMOTE_TIMEOUT_S
             for i, future in remote.items():
                 try:
-                    done[i] = future.result()
+                    done[i] = future.result(timeout=max(0.0, deadline - time.monotonic()))
                     self.drawn_by_workers.append(jobs[i].stem)
+                except FutureTimeoutError:  # a worker stuck: stopped first, so that it never writes here again
+                    self.close()
+                    done[i] = render(jobs[i], run, folder, formats, dpi)
                 except Exception:  # the worker failed or is gone: draw it here, where a real error raises
                     done[i] = render(jobs[i], run, folder, formats, dpi)
         except BaseException:  # Ctrl-C or a failure: no worker may write into the folder after this
