@@ -173,9 +173,7 @@ def _suite(args: argparse.Namespace) -> int:
         results = run_suite(cases, on_case=progress)
     else:
         with FigureWorkers(processes) as workers:
-            if workers.start_error is not None:
-                print(f"pkm-dyn: warning: --jobs {processes}: no worker process could be started ({workers.start_error}); "
-                      "the figures are drawn in this process", file=sys.stderr)
+            workers.warn_if_unstarted()
             results = run_suite(cases, on_case=progress, out_dir=args.out, workers=workers)
     print(f"suite {path}: {len(cases)} cases")
     print(format_suite_table(results))

@@ -21,13 +21,15 @@ The contract, tested in tests/test_figure_workers.py:
 - Workers are stopped on :meth:`FigureWorkers.close` (a ``with`` block) and never outlive this
   process.
 
-``processes=1`` (``pkm-dyn validate --jobs 1``) or a machine with one core starts no worker.
+``processes=1`` (``pkm-dyn validate --jobs 1``, the default on a machine with one core) starts
+no worker.
 """
 from __future__ import annotations
 
 import dataclasses
 import multiprocessing
 import os
+import sys
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor
@@ -159,6 +161,12 @@ class FigureWorkers:
                 self.close()
                 self._warm, self.workers = [], 0
                 self.start_error = f"{type(err).__name__}: {err}"
+
+    def warn_if_unstarted(self, option: str = "--jobs") -> None:
+        """One warning line on stderr when no worker could be started (:attr:`start_error`)."""
+        if self.start_error is not None:
+            print(f"pkm-dyn: warning: {option} {self.processes}: no worker process could be started "
+                  f"({self.start_error}); the figures are drawn in this process", file=sys.stderr)
 
     def __enter__(self) -> "FigureWorkers":
         return self

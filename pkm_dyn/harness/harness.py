@@ -504,9 +504,7 @@ def run_cli_validation(args: argparse.Namespace) -> int:
         print(f"pkm-dyn: warning: {warning}", file=sys.stderr)
     # the inputs are good: the figure workers start now, their imports overlapping the solvers
     with FigureWorkers(processes) as workers:
-        if workers.start_error is not None:
-            print(f"pkm-dyn: warning: --jobs {processes}: no worker process could be started ({workers.start_error}); "
-                  "the figures are drawn in this process", file=sys.stderr)
+        workers.warn_if_unstarted()
         return _solve_and_report(args, setup, base, out, formats, dpi, tables, workers)
 
 
