@@ -266,6 +266,9 @@ def test_views_that_do_not_follow_the_data_are_caught() -> None:
     pin.rnea(model, data, clm.q_home, rng.standard_normal(model.nv), rng.standard_normal(model.nv))
     views.check()
     np.testing.assert_array_equal(views.read(), np.concatenate([data.f[j].vector for j in range(1, model.njoints)]))
+    into = np.empty_like(views.read())
+    views.into(into)
+    np.testing.assert_array_equal(into, views.read())
     follows = _Views(data, model.njoints, "wrenches")
     follows.check()
     follows.check()
@@ -273,3 +276,59 @@ def test_views_that_do_not_follow_the_data_are_caught() -> None:
     pin.rnea(model, data, clm.q_home, rng.standard_normal(model.nv), rng.standard_normal(model.nv))
     with pytest.raises(RuntimeError, match="stopped following"):
         follows.check()
+
+
+def test_a_solve_through_copying_views_is_the_same(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every pass that reads pin.Data through views (closure position errors in the Newton
+    evaluations, closure rates, joint placements, joint wrenches) gives the same numbers,
+    bit for bit, when the views are copies (a binding that returns copies): each is caught at
+    its first checks and read afresh."""
+    from pkm_dyn.pinocchio_model import joint_loads
+
+    description = load_description(TRIMULE_SPEC)
+    clm = build_closed_loop_model(description)
+    samples = description_samples(description, samples=40)
+    live = solve(clm, samples)
+    made: list[str] = []
+    original = joint_loads._Views.__init__
+
+    def copying(self, data, njoints: int, what: str) -> None:
+        original(self, data, njoints, what)
+        self.flat = [view.copy() for view in self.flat]
+        made.append(what)
+
+    monkeypatch.setattr(joint_loads._Views, "__init__", copying)
+    copied = solve(clm, samples)
+    assert {"closure positions", "closure rates", "placements", "wrenches"} <= set(made)
+    for name in ("q", "v", "a", "lambda_"):
+        np.testing.assert_array_equal(getattr(copied, name), getattr(live, name))
+    np.testing.assert_array_equal(copied.forces.F_a, live.forces.F_a)
+    np.testing.assert_array_equal(copied.reactions.wrench_K, live.reactions.wrench_K)
+
+
+def test_the_newton_residual_is_below_the_tolerance_exactly_when_max_phi_is() -> None:
+    """``evaluate`` returns max |phi| or, below the Newton tolerance, the cheaper |phi|_2: at a
+    solved pose with one task coordinate offset by delta (so max |phi| = |delta| up to the
+    pose's own ~1e-16 round-off), the residual is below the tolerance for delta at half the
+    tolerance and equals max |phi| for deltas at twice it and far above it; a NaN stays NaN."""
+    from pkm_dyn.pinocchio_model.kinematics import NEWTON_TOLERANCE, KinematicsWorkspace
+
+    description = load_description(TRIMULE_SPEC)
+    clm = build_closed_loop_model(description)
+    samples = description_samples(description, samples=5)
+    result = solve(clm, samples)
+    workspace = KinematicsWorkspace(clm)
+    q, x = result.q[2], samples.position[2]
+    assert workspace.evaluate(q, x) < 1e-14  # the solution (to round-off)
+    for delta in (0.5 * NEWTON_TOLERANCE, 2.0 * NEWTON_TOLERANCE, 1e-9, 1e-3):
+        shifted = x.copy()
+        shifted[0] += delta
+        residual = workspace.evaluate(q, shifted)
+        exact = float(np.abs(workspace.phi).max())
+        assert abs(exact - delta) <= 1e-15, (delta, exact)
+        assert (residual < NEWTON_TOLERANCE) == (exact < NEWTON_TOLERANCE), (delta, residual)
+        if exact >= NEWTON_TOLERANCE:
+            assert residual == exact
+    shifted = x.copy()
+    shifted[0] = np.nan
+    assert np.isnan(workspace.evaluate(q, shifted))

@@ -79,13 +79,14 @@ class _Views:
     column by column and its origin (12 entries); ``wrenches``: per joint its ``data.f`` (6).
     Where Pinocchio keeps them back to back (a ``std::vector``), one view covers them all.
     ``closure rates`` (``data``: the closures' constraint datas, ``njoints`` unused): every
-    closure's ``constraint_velocity_error``, then every closure's ``constraint_acceleration_error``.
+    closure's ``constraint_velocity_error``, then every closure's ``constraint_acceleration_error``;
+    ``closure positions`` (the same ``data``): every closure's ``constraint_position_error``.
     """
 
     def __init__(self, data, njoints: int, what: str) -> None:
         self.data, self.njoints, self.what = data, njoints, what
         joints = range(1, njoints)
-        if what == "closure rates":
+        if what in ("closure rates", "closure positions"):
             self.views = self._closure_rates()
         elif what == "placements":
             # an SE3 is its rotation (column-major) then its translation: 12 doubles
@@ -100,14 +101,17 @@ class _Views:
             self.views = [block] if block is not None else [data.f[j].vector for j in joints]
         self.flat = [view.reshape(-1) for view in self.views]
         self.read = self._from_views
+        self.live = True  # read() reads the views (False: afresh)
         self.checks = 0
 
     def _closure_rates(self) -> list[np.ndarray]:
+        if self.what == "closure positions":
+            return [cd.constraint_position_error for cd in self.data]
         return [cd.constraint_velocity_error for cd in self.data] + [cd.constraint_acceleration_error for cd in self.data]
 
     def fresh(self) -> np.ndarray:
         data, joints = self.data, range(1, self.njoints)
-        if self.what == "closure rates":
+        if self.what in ("closure rates", "closure positions"):
             return np.concatenate(self._closure_rates())
         if self.what == "placements":
             return np.concatenate([_flat(data.J)] + [part for j in joints
@@ -117,6 +121,13 @@ class _Views:
     def _from_views(self) -> np.ndarray:
         return np.concatenate(self.flat)
 
+    def into(self, out: np.ndarray) -> None:
+        """:meth:`read` into ``out`` (a 1-D array of the row's length), without a new array."""
+        if self.live:
+            np.concatenate(self.flat, out=out)
+        else:
+            out[...] = self.fresh()
+
     def check(self) -> None:
         """Compare the views with a fresh read (twice at the start of a pass, once at its end): a
         binding that returned copies, or another memory layout, is caught at the first check and
@@ -124,7 +135,7 @@ class _Views:
         agree = np.array_equal(self.read(), self.fresh(), equal_nan=True)  # overflowed loads are NaN
         self.checks += 1
         if not agree and self.checks <= 2:
-            self.read = self.fresh
+            self.read, self.live = self.fresh, False
         elif not agree:
             raise RuntimeError(f"pinocchio_model: the views of Pinocchio's {self.what} stopped following it")
 
@@ -151,7 +162,7 @@ class JointPlacements:
     def record(self, k: int) -> None:
         if k < 2:
             self._views.check()
-        self._rows[k] = self._views.read()
+        self._views.into(self._rows[k])
 
     def finish(self, count: int) -> None:
         """After the last sample recorded (``count`` of them): the rows into the arrays."""
@@ -175,17 +186,19 @@ def tree_loads(clm: ClosedLoopModel, q: np.ndarray, v: np.ndarray, a: np.ndarray
     wrench, tau = np.zeros((n, njoints, 6)), np.empty((n, nv))
     views = _Views(data, njoints, "wrenches")
     moving = njoints - 1
+    flat = np.empty((n, 6 * moving))  # each sample's moving joints' wrenches, one row
     rnea = pin.rnea
     step = max(1, n // 25)
     for k in range(n):
         tau[k] = rnea(model, data, q[k], v[k], a[k])
         if k < 2:
             views.check()
-        wrench[k, 1:] = views.read().reshape(moving, 6)
+        views.into(flat[k])
         if (k + 1) % step == 0:
             report((k + 1) / n)
     if n > 1:
         views.check()
+    wrench[:, 1:] = flat.reshape(n, moving, 6)
     return TreeLoads(rotation=placements.rotation[:n], origin=placements.origin[:n], twist=placements.twist[:n], tau=tau,
                      wrench_local=wrench)
 

@@ -38,9 +38,11 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from math import sqrt
 
 import numpy as np
 import pinocchio as pin
+from scipy.linalg.blas import ddot
 from scipy.linalg.lapack import dgecon, dgesv, dgetrf, dgetrs, dlange
 
 from ..errors import KinematicsError, SingularityError, WorkspaceError
@@ -205,6 +207,9 @@ class KinematicsWorkspace:
         self.cms = extracted(clm.constraint_models)
         self.cds = extracted(self.cdatas)
         self.closure_slots = [(cm, cd, spec.rows) for cm, cd, spec in zip(self.cms, self.cds, clm.closures)]
+        starts = [spec.rows.start for spec in clm.closures]
+        assert starts == sorted(starts) and all(s.rows.stop == n.rows.start for s, n in zip(clm.closures, clm.closures[1:]))
+        self.closure_errors = data_views(self.cds, 0, "closure positions")
         self.m = clm.closure_rows
         self.nv = clm.nv
         self.f = clm.dof
@@ -249,7 +254,8 @@ class KinematicsWorkspace:
         """At ``q``: the closure and task residuals ``phi = (c(q); value(q) - x)`` [m, rad] and
         ``K = [J; J_t]`` (``computeJointJacobians``, the closures' ``calc``,
         ``getConstraintsJacobian``, the task frames' ``LOCAL_WORLD_ALIGNED`` Jacobians), kept in
-        :attr:`phi` and :attr:`K`. Returns max |phi|."""
+        :attr:`phi` and :attr:`K`. Returns max |phi|; below the Newton tolerance possibly
+        |phi|_2 instead (also below it: all a caller compares it with)."""
         return self._evaluate(q, x)
 
     def _evaluator(self) -> Callable[[np.ndarray, np.ndarray], float]:
@@ -264,14 +270,28 @@ class KinematicsWorkspace:
                        for fid, rows, axes in self.position_frames)
         functions, task_placements, slot = self.task_functions, self._task_placements, self.task_frame_slot
         frame_ids = self.frames
+        closure_phi, errors, calls = phi[:m], self.closure_errors, [0]
+        tolerance_squared = NEWTON_TOLERANCE * NEWTON_TOLERANCE
 
         def closures(q: np.ndarray) -> None:  # the joint Jacobians at q, the closure errors and their Jacobian
             joint_jacobians(model, data, q)
-            for cm, cd, rows in slots:
+            for cm, cd, _ in slots:
                 cm.calc(model, data, cd)
-                phi[rows] = cd.constraint_position_error
             if m:
+                if calls[0] < 2:  # the views checked at the first two calls (and at the end of a path)
+                    calls[0] += 1
+                    errors.check()
+                errors.into(closure_phi)  # the closures' rows lie back to back, in their order
                 J[:] = constraints_jacobian(model, data, cmodels, cdatas)
+
+        def largest(values: np.ndarray) -> float:
+            """max |phi|, or, when |phi|_2 is below the Newton tolerance, |phi|_2 (from max |phi|
+            to sqrt(m + f) times it): either way below the tolerance exactly when max |phi| is
+            (NaN stays NaN; BLAS's sum of squares costs a tenth of numpy's max |.| on a few numbers)."""
+            squares = ddot(values, values)
+            if squares < tolerance_squared:
+                return sqrt(squares)
+            return float(np.abs(values, out=magnitude).max())
 
         def positions(q: np.ndarray, x: np.ndarray) -> float:
             closures(q)
@@ -282,7 +302,7 @@ class KinematicsWorkspace:
                 else:
                     task_phi[rows] = axes @ placement(model, data, fid).translation - x[rows]
                     task_K[rows] = axes @ frame_jacobian(model, data, fid, LWA)[:3]
-            return float(np.abs(phi, out=magnitude).max())
+            return largest(phi)
 
         def angles(q: np.ndarray, x: np.ndarray) -> float:
             closures(q)
@@ -290,7 +310,7 @@ class KinematicsWorkspace:
             task_phi[:] = functions.residuals(placements, x)
             jacobians = [frame_jacobian(model, data, fid, LWA) for fid in frame_ids]
             task_K[:] = functions.jacobian_rows(placements, [jacobians[s] for s in slot])
-            return float(np.abs(phi, out=magnitude).max())
+            return largest(phi)
 
         return angles if self.angles else positions
 
@@ -447,6 +467,8 @@ class KinematicsWorkspace:
             if (k + 1) % step == 0:
                 report((k + 1) / n)
         joints.finish(count)
+        if count > 1 and self.m:
+            self.closure_errors.check()
         seconds["positions"] = seconds.get("positions", 0.0) + (clock() - begin - t_velocities)
         seconds["kinematics"] = seconds.get("kinematics", 0.0) + t_velocities
         return PathKinematics(count=count, error=error, q=Q, v=V, K=K, phi=phi, iterations=iterations,
@@ -460,7 +482,7 @@ class KinematicsWorkspace:
         classical acceleration (linear; angular)."""
         model, data, LWA = self.model, self.data, self.LWA
         n = q.shape[0]
-        Jv, gamma = np.empty((n, self.m)), np.empty((n, self.m))
+        both = np.empty((n, 2 * self.m))  # per sample: J v, then gamma
         frame_v, frame_a = np.empty((n, len(self.frames), 6)), np.empty((n, len(self.frames), 6))
         zero = np.zeros(self.nv)
         slots, frames = tuple(self.closure_slots), tuple(enumerate(self.frames))
@@ -475,8 +497,7 @@ class KinematicsWorkspace:
             if rates is not None:
                 if k < 2:
                     rates.check()
-                both = rates.read()
-                Jv[k], gamma[k] = both[:m], both[m:]
+                rates.into(both[k])
             frame_v_k, frame_a_k = frame_v[k], frame_a[k]
             for slot, fid in frames:
                 frame_v_k[slot] = velocity(model, data, fid, LWA).vector
@@ -485,7 +506,7 @@ class KinematicsWorkspace:
                 report((k + 1) / n)
         if rates is not None and n > 1:
             rates.check()
-        return Jv, gamma, frame_v, frame_a
+        return both[:, :m], both[:, m:], frame_v, frame_a
 
 
 @dataclass(frozen=True, eq=False)
