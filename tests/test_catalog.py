@@ -10,6 +10,7 @@ import yaml
 
 from pkm_dyn.cli import main
 from pkm_dyn.description import catalog, load_description
+from pkm_dyn.errors import DescriptionError, PkmDynError
 
 from .conftest import REPO, TRIMULE_DIR
 
@@ -36,6 +37,29 @@ def test_a_new_folder_is_picked_up(tmp_path: Path, monkeypatch: pytest.MonkeyPat
     entries = catalog.shipped_descriptions()
     assert list(entries) == ["mine"] and entries["mine"].mechanism.startswith("Mine")
     assert entries["mine"].dof == 3 and entries["mine"].summary == "4 limbs, 3 point closures, 3 virtual joints; task x_A, y_A, z_A"
+
+
+def test_a_name_reads_only_its_own_files_and_a_shared_name_is_an_error(tmp_path: Path,
+                                                                       monkeypatch: pytest.MonkeyPatch) -> None:
+    """Finding ``mine`` reads the YAML files of that stem only (not every sidecar: that is most
+    of a short run's set-up), a name that is a glob pattern matches nothing, and two shipped
+    sidecars of one name are still an error naming both."""
+    root = tmp_path / "descriptions"
+    for folder, stem in (("mine", "mine"), ("other", "other"), ("again", "mine_data")):
+        (root / folder).mkdir(parents=True)
+        (root / folder / f"{stem}.yaml").write_text((TRIMULE_DIR / "trimule.yaml").read_text())
+        (root / folder / f"{stem}.urdf").write_text((TRIMULE_DIR / "trimule.urdf").read_text())
+    monkeypatch.setattr(catalog, "descriptions_root", lambda: root)
+    read: list[str] = []
+    entry = catalog._entry
+    monkeypatch.setattr(catalog, "_entry", lambda sidecar: read.append(sidecar.name) or entry(sidecar))
+    assert catalog.find_description("mine").sidecar == root / "mine" / "mine.yaml"
+    assert read == ["mine.yaml"]
+    with pytest.raises(DescriptionError, match="names: mine, mine_data, other"):
+        catalog.find_description("mine*")
+    (root / "again" / "mine.yaml").write_text((TRIMULE_DIR / "trimule.yaml").read_text())
+    with pytest.raises(PkmDynError, match="two shipped descriptions are named 'mine'"):
+        catalog.find_description("mine")
 
 
 def test_an_existing_path_wins_over_a_name(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

@@ -83,11 +83,20 @@ def _entry(sidecar: Path) -> CatalogEntry | None:
                         dof=len(actuated) if isinstance(actuated, list) else 0, summary=_summary(data))
 
 
-def shipped_descriptions() -> dict[str, CatalogEntry]:
-    """Every shipped description by name, sorted by name."""
+def _yaml_files(root: Path, stem: str | None = None) -> list[Path]:
+    """The YAML files under ``root``, sorted; with ``stem``, only those of that stem (found by
+    listing, not globbing: a name is never read as a pattern)."""
+    files = sorted([*root.rglob("*.yaml"), *root.rglob("*.yml")])
+    return files if stem is None else [path for path in files if path.stem == stem]
+
+
+def shipped_descriptions(name: str | None = None) -> dict[str, CatalogEntry]:
+    """Every shipped description by name, sorted by name; with ``name``, only the one of that
+    name (or none): only the YAML files of that stem are read (reading all of them takes a
+    tenth of a second, most of a short run's set-up)."""
     root = descriptions_root()
     entries: dict[str, CatalogEntry] = {}
-    for sidecar in sorted([*root.rglob("*.yaml"), *root.rglob("*.yml")]):
+    for sidecar in _yaml_files(root, name):
         entry = _entry(sidecar)
         if entry is None:
             continue
@@ -105,8 +114,9 @@ def looks_like_name(spec: str | Path) -> bool:
 
 def find_description(name: str) -> CatalogEntry:
     """The shipped description ``name``, or a :class:`DescriptionError` listing the names."""
-    entries = shipped_descriptions()
+    entries = shipped_descriptions(name)
     if name not in entries:
+        entries = shipped_descriptions()  # for the list of names
         known = f"names: {', '.join(entries)}" if entries else f"none are installed in {descriptions_root()}"
         raise DescriptionError(name, f"no such file, and not a shipped description ({known})")
     return entries[name]
