@@ -3,6 +3,8 @@
 structure and that the stage split adds up)."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from pkm_dyn.description.catalog import shipped_descriptions
@@ -48,3 +50,19 @@ def test_bad_benchmark_options_get_one_line(argv: list[str], fragment: str, caps
     assert benchmark.main([*argv, "--sweep", "no"]) == 2  # each fails before anything is timed
     err = capsys.readouterr().err
     assert err.startswith("benchmark: error: ") and err.count("\n") == 1 and fragment in err, err
+
+
+def test_the_script_as_a_workers_main_module_imports_no_solver() -> None:
+    """A spawned figure worker runs the benchmark script again as its main module
+    (``__mp_main__``): it must import what the worker of ``pkm-dyn validate`` imports, not
+    Pinocchio or scipy, or the benchmark's workers load the other core more than the CLI's and
+    the whole ``validate`` it times is slower than the one a user runs."""
+    import subprocess
+    import sys
+
+    script = Path(benchmark.__file__)
+    code = ("import runpy, sys; runpy.run_path(sys.argv[1], run_name='__mp_main__'); "
+            "print(sorted(m for m in ('pinocchio', 'scipy', 'matplotlib.pyplot', 'pkm_dyn.screw', 'pkm_dyn.harness.harness') "
+            "if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code, str(script)], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]", out

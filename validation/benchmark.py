@@ -31,15 +31,12 @@ from pathlib import Path
 if __package__ in (None, ""):  # run as a script: make the repository importable
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from pkm_dyn import pinocchio_model, screw  # noqa: E402
-from pkm_dyn.description import load_description  # noqa: E402
-from pkm_dyn.description.catalog import shipped_descriptions  # noqa: E402
+# Only light modules here. A figure worker is a spawned process, which imports this script again
+# as its main module: what the script imports at the top the worker imports too (Pinocchio and
+# scipy would be 0.3-0.4 s more of the other core's time than the worker of `pkm-dyn validate`
+# takes, and slow the solvers being timed). The solvers and the harness are imported where used.
 from pkm_dyn.errors import OptionError, PkmDynError  # noqa: E402
 from pkm_dyn.harness.figure_workers import FigureWorkers, check_processes  # noqa: E402
-from pkm_dyn.harness.harness import default_spec, prepare_validation, solve_validation  # noqa: E402
-from pkm_dyn.harness.report import write_report  # noqa: E402
-from pkm_dyn.pinocchio_model.floor import rnea_loop_seconds  # noqa: E402
-from pkm_dyn.trajectory import description_samples  # noqa: E402
 
 #: The solvers' stages, as both report them (``stage_seconds`` of ``screw.solve`` and
 #: ``pinocchio_model.solve``).
@@ -70,6 +67,8 @@ def _best_of(repeat: int, function: Callable[[], object]) -> float:
 def _whole_validate(spec, count: int, processes: int) -> dict[str, float]:
     """One whole ``validate`` (as ``pkm-dyn validate`` runs it, without printing, its figures
     shared with ``processes`` processes): its stages [s]; ``total`` is the wall time."""
+    from pkm_dyn.harness.harness import prepare_validation
+
     stages: dict[str, float] = {}
     begin = start = time.perf_counter()
     setup = prepare_validation(spec, samples=count)
@@ -91,6 +90,9 @@ def _whole_validate(spec, count: int, processes: int) -> dict[str, float]:
 
 def _solve_and_report(setup, stages: dict[str, float], workers: FigureWorkers) -> None:
     """The solve, the comparison and the report of :func:`_whole_validate`, their stages into ``stages`` [s]."""
+    from pkm_dyn.harness.harness import solve_validation
+    from pkm_dyn.harness.report import write_report
+
     start = time.perf_counter()
     run = solve_validation(setup, show_progress=False)
     solve = time.perf_counter() - start
@@ -110,6 +112,10 @@ def _solve_and_report(setup, stages: dict[str, float], workers: FigureWorkers) -
 
 
 def _trimule_table(spec, counts: Sequence[int], repeat: int, processes: int) -> dict[str, float]:
+    from pkm_dyn import pinocchio_model, screw
+    from pkm_dyn.description import load_description
+    from pkm_dyn.trajectory import description_samples
+
     description = load_description(spec)
     print(f"{description.name}; best of {repeat}; the report's figures on {processes} process(es)")
     header = (f"{'samples':>8} {'pinocchio [us/sample]':>22} {'screw [us/sample]':>18} {'pin/screw':>10} "
@@ -146,6 +152,12 @@ def _stage_table(stages: dict[str, float], count: int) -> None:
 
 
 def _each_description(count: int, repeat: int) -> None:
+    from pkm_dyn import pinocchio_model, screw
+    from pkm_dyn.description import load_description
+    from pkm_dyn.description.catalog import shipped_descriptions
+    from pkm_dyn.pinocchio_model.floor import rnea_loop_seconds
+    from pkm_dyn.trajectory import description_samples
+
     print(f"\nevery shipped description at {count} samples (best of {repeat}); rnea loop: one pin.rnea a sample "
           "over the Pinocchio model's q, v, a")
     names = sorted(shipped_descriptions().items())
@@ -201,6 +213,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.sweep == "only":
             _sweep_benchmark()
             return 0
+        from pkm_dyn.harness.harness import default_spec
+
         processes = check_processes(args.jobs)
         print(f"machine: {_cpu_name()}, {os.cpu_count()} cores; Python {platform.python_version()}")
         spec = args.spec or default_spec("exact")
