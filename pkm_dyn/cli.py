@@ -139,9 +139,17 @@ def _init(args: argparse.Namespace) -> int:
 
 
 def _validate(args: argparse.Namespace) -> int:
-    from pkm_dyn.harness.harness import run_cli_validation
+    from .harness.figure_workers import FigureWorkers, check_processes
 
-    return run_cli_validation(args)
+    processes = check_processes(getattr(args, "jobs", None))  # a bad --jobs: one line, no process started
+    # the figure workers start before this process imports the solvers, matplotlib and the
+    # description: their own imports (about 1 s) then overlap all of that, not only the solve, and
+    # a run of a few thousand samples finds them ready for its figures. A bad input stops them
+    # unseen (the with block) before its one line is printed.
+    with FigureWorkers(processes) as workers:
+        from pkm_dyn.harness.harness import run_cli_validation
+
+        return run_cli_validation(args, workers=workers)
 
 
 def _loads(args: argparse.Namespace) -> int:

@@ -4,6 +4,7 @@ killed or is not ready only leaves its figure to this process; Ctrl-C and ``clos
 worker behind; ``--jobs`` is checked."""
 from __future__ import annotations
 
+import multiprocessing
 import os
 import signal
 import time
@@ -204,6 +205,33 @@ def test_cli_jobs_is_checked_before_solving(value: str, fragment: str, tmp_path:
     assert code == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and fragment in err and "Traceback" not in err, err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("argv, fragment", [(["no_such_description"], "no_such_description: "),
+                                            (["--samples", "1"], "--samples: "),
+                                            (["--format", "gif"], "--format: unknown format")])
+def test_cli_workers_start_first_and_a_bad_input_stops_them(argv: list[str], fragment: str, tmp_path: Path,
+                                                            capsys: pytest.CaptureFixture[str],
+                                                            monkeypatch: pytest.MonkeyPatch) -> None:
+    """``pkm-dyn validate`` starts its figure workers before it reads the inputs (their imports
+    then overlap its own); a bad input still gets its one line and exit 2, with no worker left
+    running, no warning and no report folder."""
+    made: list[FigureWorkers] = []
+
+    class Recorded(FigureWorkers):
+        def __init__(self, processes: int | None = None) -> None:
+            super().__init__(processes)
+            made.append(self)
+
+    monkeypatch.setattr(figure_workers, "FigureWorkers", Recorded)
+    out = tmp_path / "report"
+    spec = [] if argv[0].startswith("no_such") else [str(TRIMULE_SPEC)]
+    assert main(["validate", *spec, *argv, "--out", str(out), "--jobs", "2", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("pkm-dyn: error: ") and fragment in err, err
+    assert len(made) == 1 and made[0].workers == 1  # started before the inputs were read
+    assert made[0]._pool is None and multiprocessing.active_children() == []  # and stopped
     assert not out.exists()
 
 

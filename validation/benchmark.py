@@ -71,12 +71,12 @@ def _whole_validate(spec, count: int, processes: int) -> dict[str, float]:
 
     stages: dict[str, float] = {}
     begin = start = time.perf_counter()
-    setup = prepare_validation(spec, samples=count)
-    stages["setup"] = time.perf_counter() - start
-    start = time.perf_counter()
-    workers = FigureWorkers(processes)  # started where the CLI starts them: after the inputs are checked
+    workers = FigureWorkers(processes)  # started where the CLI starts them: before the inputs are read
     stages["starting workers"] = time.perf_counter() - start
     try:
+        start = time.perf_counter()
+        setup = prepare_validation(spec, samples=count)
+        stages["setup"] = time.perf_counter() - start
         _solve_and_report(setup, stages, workers)
     finally:
         start = time.perf_counter()

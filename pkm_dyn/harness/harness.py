@@ -472,9 +472,10 @@ def check_dpi(dpi: float | None) -> float:
     return float(dpi)
 
 
-def run_cli_validation(args: argparse.Namespace) -> int:
+def run_cli_validation(args: argparse.Namespace, workers: "FigureWorkers | None" = None) -> int:
     """``pkm-dyn validate``: check the inputs and ``--out``, run, print the table, write the
-    report (atomically), return 0 / 1."""
+    report (atomically), return 0 / 1. ``workers``: figure workers already started (the CLI
+    starts them first), else they start once the inputs are checked."""
     from .figure_workers import FigureWorkers, check_processes
     from .figures import parse_formats
     from .report import check_out_folder, parse_tables
@@ -502,10 +503,13 @@ def run_cli_validation(args: argparse.Namespace) -> int:
                                option_names={"duration_s": "--duration", "samples": "--samples"}, engines=engines)
     for warning in setup.samples.warnings:
         print(f"pkm-dyn: warning: {warning}", file=sys.stderr)
-    # the inputs are good: the figure workers start now, their imports overlapping the solvers
-    with FigureWorkers(processes) as workers:
+    if workers is not None:
         workers.warn_if_unstarted()
         return _solve_and_report(args, setup, base, out, formats, dpi, tables, workers)
+    # the inputs are good: the figure workers start now, their imports overlapping the solvers
+    with FigureWorkers(processes) as started:
+        started.warn_if_unstarted()
+        return _solve_and_report(args, setup, base, out, formats, dpi, tables, started)
 
 
 def _solve_and_report(args: argparse.Namespace, setup: ValidationSetup, base, out: Path, formats: tuple[str, ...],
