@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from contextlib import nullcontext
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -503,13 +504,10 @@ def run_cli_validation(args: argparse.Namespace, workers: "FigureWorkers | None"
                                option_names={"duration_s": "--duration", "samples": "--samples"}, engines=engines)
     for warning in setup.samples.warnings:
         print(f"pkm-dyn: warning: {warning}", file=sys.stderr)
-    if workers is not None:
-        workers.warn_if_unstarted()
-        return _solve_and_report(args, setup, base, out, formats, dpi, tables, workers)
-    # the inputs are good: the figure workers start now, their imports overlapping the solvers
-    with FigureWorkers(processes) as started:
-        started.warn_if_unstarted()
-        return _solve_and_report(args, setup, base, out, formats, dpi, tables, started)
+    # the inputs are good: the figure workers start now unless the caller started them (and stops them)
+    with nullcontext(workers) if workers is not None else FigureWorkers(processes) as active:
+        active.warn_if_unstarted()
+        return _solve_and_report(args, setup, base, out, formats, dpi, tables, active)
 
 
 def _solve_and_report(args: argparse.Namespace, setup: ValidationSetup, base, out: Path, formats: tuple[str, ...],

@@ -87,7 +87,7 @@ class _Views:
         self.data, self.njoints, self.what = data, njoints, what
         joints = range(1, njoints)
         if what in ("closure rates", "closure positions"):
-            self.views = self._closure_rates()
+            self.views = self._closure_vectors()
         elif what == "placements":
             # an SE3 is its rotation (column-major) then its translation: 12 doubles
             block = _block([data.oMi[j].rotation for j in joints], 12)
@@ -104,7 +104,7 @@ class _Views:
         self.live = True  # read() reads the views (False: afresh)
         self.checks = 0
 
-    def _closure_rates(self) -> list[np.ndarray]:
+    def _closure_vectors(self) -> list[np.ndarray]:
         if self.what == "closure positions":
             return [cd.constraint_position_error for cd in self.data]
         return [cd.constraint_velocity_error for cd in self.data] + [cd.constraint_acceleration_error for cd in self.data]
@@ -112,7 +112,7 @@ class _Views:
     def fresh(self) -> np.ndarray:
         data, joints = self.data, range(1, self.njoints)
         if self.what in ("closure rates", "closure positions"):
-            return np.concatenate(self._closure_rates())
+            return np.concatenate(self._closure_vectors())
         if self.what == "placements":
             return np.concatenate([_flat(data.J)] + [part for j in joints
                                                      for part in (_flat(data.oMi[j].rotation), data.oMi[j].translation)])

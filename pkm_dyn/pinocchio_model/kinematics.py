@@ -208,7 +208,8 @@ class KinematicsWorkspace:
         self.cds = extracted(self.cdatas)
         self.closure_slots = [(cm, cd, spec.rows) for cm, cd, spec in zip(self.cms, self.cds, clm.closures)]
         starts = [spec.rows.start for spec in clm.closures]
-        assert starts == sorted(starts) and all(s.rows.stop == n.rows.start for s, n in zip(clm.closures, clm.closures[1:]))
+        # the closures' rows lie back to back in their order: one read fills phi[:m]
+        assert starts == sorted(starts) and all(a.rows.stop == b.rows.start for a, b in zip(clm.closures, clm.closures[1:]))
         self.closure_errors = data_views(self.cds, 0, "closure positions")
         self.m = clm.closure_rows
         self.nv = clm.nv
